@@ -1,0 +1,23 @@
+cmake_minimum_required(VERSION 3.8)
+project(knit_interfaces)
+
+find_package(ament_cmake REQUIRED)
+find_package(rosidl_default_generators REQUIRED)
+find_package(std_msgs REQUIRED)
+
+rosidl_generate_interfaces(${PROJECT_NAME}
+  "msg/Status.msg"
+  "msg/Topology.msg"
+  "msg/YarnArray.msg"
+  "msg/Bindings.msg"
+  "msg/RestState.msg"
+  "msg/YarnState.msg"
+  "msg/SimDiagnostics.msg"
+  "srv/StepN.srv"
+  "srv/SetPacing.srv"
+  "srv/LoadPattern.srv"
+  DEPENDENCIES std_msgs
+)
+
+ament_export_dependencies(rosidl_default_runtime)
+ament_package()

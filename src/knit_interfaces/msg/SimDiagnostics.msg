@@ -1,0 +1,15 @@
+# What the last output interval of the DMS sim cost and how healthy it is.
+std_msgs/Header header      # stamp: simulation time
+float64 sim_time            # s
+float64 dt                  # last accepted step, s
+string integrator           # integrator name
+uint64 steps                # accepted steps since (re)build
+uint64 rejected_steps       # rejected (retried smaller) steps since (re)build
+float64 constraint_residual # max |C(q)| over binding constraints, m
+float64 kinetic_energy      # J
+string[] effect_names       # effects the scene built, in evaluation order
+float64[] effect_energy     # potential energy per effect, J (0 for non-conservative effects)
+float64[] effect_time       # wall time per step spent in each effect, s
+float64 step_wall_time      # mean wall time per accepted step, s
+float64 real_time_factor    # simulated seconds per wall second over the interval
+bool paused

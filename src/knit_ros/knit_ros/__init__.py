@@ -1,0 +1,1 @@
+"""Shared adapters between the knit twin's pure libraries and ROS 2 messages."""

@@ -1,0 +1,64 @@
+"""Live pattern source: the last good topology and the file it watches. Pure (no ROS)."""
+from __future__ import annotations
+
+import hashlib
+import os
+from dataclasses import dataclass
+
+from .model import Topology
+
+
+@dataclass(frozen=True)
+class Outcome:
+    ok: bool
+    topology: Topology | None      # the new topology when ok
+    error: Exception | None        # the parse error when not ok
+    text: str = ""
+
+
+class PatternSource:
+    """Parses edits; keeps the last good topology and its generation when an edit is bad."""
+
+    def __init__(self, parse):
+        self._parse = parse  # (text, format, source) -> Topology, raises PatternError
+        self.topology: Topology | None = None
+        self.text: str = ""
+        self.generation = 0
+        self._digest = None
+
+    def load(self, data: str | bytes, source: str, fmt: str | None = None, *, force: bool = False) -> Outcome | None:
+        """Parse data; None when it is byte-identical to the last good input (nothing to republish)."""
+        raw = data.encode() if isinstance(data, str) else bytes(data)
+        digest = hashlib.sha256(raw + (fmt or "").encode()).hexdigest()
+        if digest == self._digest and not force:
+            return None
+        try:
+            topo = self._parse(raw, fmt or None, source)
+        except Exception as exc:  # noqa: BLE001 - typed PatternError expected; anything else is a bug we report
+            self._digest = digest
+            return Outcome(False, None, exc)
+        self._digest = digest
+        self.topology = topo
+        self.text = raw.decode("utf-8")
+        self.generation += 1
+        return Outcome(True, topo, None, self.text)
+
+
+class FileWatch:
+    """Cheap change detection by (mtime_ns, size, inode): a stat per poll, no extra dependency."""
+
+    def __init__(self, path: str):
+        self.path = path
+        self._sig = None
+
+    def changed(self) -> bool:
+        try:
+            st = os.stat(self.path)
+        except FileNotFoundError:
+            sig = None
+        else:
+            sig = (st.st_mtime_ns, st.st_size, st.st_ino)
+        if sig == self._sig:
+            return False
+        self._sig = sig
+        return sig is not None
