@@ -25,8 +25,14 @@ class StatusReporter:
                      line=int(line), column=int(column), generation=int(generation))
         msg.header.stamp = self._node.get_clock().now().to_msg()
         self._pub.publish(msg)
-        log = {Status.OK: self._node.get_logger().info, Status.WARN: self._node.get_logger().warning}
-        log.get(level, self._node.get_logger().error)(f"[{code}] {message}")
+        # rclpy refuses two severities from one call site, hence one call per level.
+        logger, text = self._node.get_logger(), f"[{code}] {message}"
+        if level == Status.OK:
+            logger.info(text)
+        elif level == Status.WARN:
+            logger.warning(text)
+        else:
+            logger.error(text)
         self.last = msg
         return msg
 

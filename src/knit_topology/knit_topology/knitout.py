@@ -1,0 +1,252 @@
+"""Knitout (``;!knitout-2``) import into the same machine model as the alphabet.
+
+Written here rather than taken from PyPI: knitout's line grammar is small, and the PyPI
+``knitout-interpreter`` grammar lacks negative needles, ``amiss``, ``stitch`` and ``x-*``.
+
+Rows: consecutive loop-forming ops (knit/tuck/split) with the same direction, carrier and
+racking whose needle positions advance monotonically in that direction (front f sits at f, back
+b at b + racking) form one row (carriage pass). xfer, drop, amiss, a racking change, a miss in
+the other direction, or a needle repeated within the pass start a new row.
+Yarn id = index (0-based) of the carrier in the ``;;Carriers:`` header.
+"""
+from __future__ import annotations
+
+import re
+
+from .errors import MachineError, PatternSyntaxError, UnsupportedError
+from .machine import BACK, FRONT, Machine
+from ._text import decode, limits as _limits, lines
+
+_NEEDLE = re.compile(r"^(fs|bs|f|b)(-?[0-9]+)$")
+_TOKEN = re.compile(r"\S+")
+# x-* extensions that only tune the machine (stitch size, speed, rollers...) and cannot change
+# which loop goes through which: accepted and counted in header["x-extensions"].
+KNOWN_EXTENSIONS = frozenset({
+    "x-stitch-number", "x-speed-number", "x-sub-roller-number", "x-presser-mode",
+    "x-xfer-stitch-number", "x-roller-advance", "x-add-roller-advance", "x-xfer-style",
+    "x-presser-speed", "x-presser-roller", "x-park-carriage", "x-carrier-spacing",
+    "x-carrier-stopping-distance", "x-vis-color",
+})
+OPS = ("in", "inhook", "releasehook", "out", "outhook", "stitch", "rack", "knit", "tuck", "split",
+       "drop", "amiss", "xfer", "miss", "pause")
+
+
+class _K:
+    def __init__(self, source, lim):
+        self.source = source
+        self.lim = lim
+
+    def err(self, msg, line, col, code="syntax", cls=PatternSyntaxError):
+        return cls(msg, source=self.source, line=line, column=col, code=code)
+
+    def needle(self, tok, line, col):
+        m = _NEEDLE.match(tok)
+        if not m:
+            raise self.err(f"bad needle {tok!r} (expected f<N> or b<N>, e.g. f12, b-3)", line, col,
+                           code="bad-needle")
+        if m.group(1) in ("fs", "bs"):
+            raise self.err(f"slider needles ({tok}) are not supported", line, col, cls=UnsupportedError,
+                           code="unsupported")
+        if len(m.group(2)) > 9:
+            raise self.err(f"needle number in {tok!r} is too large", line, col, code="bad-needle")
+        return (FRONT if m.group(1) == "f" else BACK), int(m.group(2))
+
+    def direction(self, tok, line, col):
+        if tok == "+":
+            return 1
+        if tok == "-":
+            return -1
+        raise self.err(f"bad direction {tok!r} (expected + or -)", line, col, code="bad-direction")
+
+    def carriers(self, toks, line):
+        out = []
+        for tok, col in toks:
+            if tok not in self.carrier_index:
+                raise self.err(f"unknown carrier {tok!r} (;;Carriers: {' '.join(self.carrier_names)})",
+                               line, col, code="carrier", cls=MachineError)
+            out.append((tok, col))
+        return out
+
+
+def parse_knitout(text: str | bytes, source: str = "<text>", **limits):
+    """Parse knitout text into a ``Topology``. Limits: see ``_text.DEFAULT_LIMITS``."""
+    lim = _limits(source, limits)
+    s = decode(text, source, lim["max_bytes"])
+    k = _K(source, lim)
+    m = Machine(source=source, max_rack=lim["max_rack"], needle_lo=None, needle_hi=None,
+                max_width=int(lim["max_needles"]), max_loops=lim["max_loops"],
+                allow_empty_transfer=lim["allow_empty_transfer"])
+    header: dict = {}
+    in_header = True
+    carriers_in: set[str] = set()
+    hooked: set[str] = set()
+    k.carrier_names, k.carrier_index = [], {}
+    row = None  # [direction, carrier, last_position, used needles]
+    x_count = 0
+    ops_seen = 0
+    for ln, raw in lines(s):
+        if ln == 1:
+            mv = re.match(r"^;!knitout-([0-9]+)\s*$", raw)
+            if not mv:
+                raise k.err("not a knitout file: the first line must be ';!knitout-2'", 1, 1, code="magic")
+            if int(mv.group(1)) > 2:
+                raise k.err(f"knitout version {mv.group(1)} is not supported (up to 2)", 1, 1,
+                            cls=UnsupportedError, code="unsupported")
+            header["version"] = mv.group(1)
+            continue
+        if in_header and raw.startswith(";;"):
+            key, sep, value = raw[2:].partition(":")
+            if not sep or not key.strip():
+                raise k.err("bad header line (expected ';;Name: value')", ln, 1, code="header")
+            key, value = key.strip(), value.strip()
+            if key in header:
+                raise k.err(f"header ';;{key}:' given twice", ln, 1, code="header")
+            header[key] = value
+            if key == "Carriers":
+                names = [t for t in re.split(r"[\s,;]+", value) if t]
+                if not names or len(set(names)) != len(names):
+                    raise k.err("';;Carriers:' needs distinct carrier names", ln, 1, code="header")
+                k.carrier_names = names
+                k.carrier_index = {n: i for i, n in enumerate(names)}
+            elif key == "Gauge":
+                try:
+                    g = float(value)
+                except ValueError:
+                    g = -1.0
+                if not (0 < g < 1000):
+                    raise k.err(f"';;Gauge:' must be a positive number of needles per inch, not {value!r}",
+                                ln, 1, code="header")
+            continue
+        code = raw.split(";", 1)[0]
+        toks = [(mt.group(0), mt.start() + 1) for mt in _TOKEN.finditer(code)]
+        if not toks:
+            continue
+        if in_header:
+            in_header = False
+            if not k.carrier_names:
+                raise k.err("missing ';;Carriers:' header before the first operation", ln, 1, code="header")
+        op, ocol = toks[0]
+        args = toks[1:]
+        ops_seen += 1
+
+        def need(n_min, n_max=None, what=""):
+            if len(args) < n_min or (n_max is not None and len(args) > n_max):
+                raise k.err(f"'{op}' expects {what}", ln, ocol, code="arity")
+
+        if op in ("knit", "tuck", "miss", "split"):
+            need(3 if op == "split" else 2, None,
+                 "D N N2 CS" if op == "split" else "D N CS (direction, needle, carriers)")
+            d = k.direction(args[0][0], ln, args[0][1])
+            bed, n = k.needle(args[1][0], ln, args[1][1])
+            if op == "split":
+                bed2, n2 = k.needle(args[2][0], ln, args[2][1])
+                cs = args[3:]
+            else:
+                cs = args[2:]
+            if not cs:  # no carriers: knit = drop, tuck = amiss, split = xfer, miss = nothing
+                m.end_row()
+                row = None
+                if op == "knit":
+                    m.drop(bed, n, ln, ocol)
+                elif op == "split":
+                    m.xfer(bed, n, bed2, n2, ln, ocol)
+                continue
+            cs = k.carriers(cs, ln)
+            if len(cs) > 1:
+                raise k.err("several carriers in one operation (plating) are not supported", ln, cs[1][1],
+                            cls=UnsupportedError, code="unsupported")
+            c, ccol = cs[0]
+            if c not in carriers_in:
+                raise k.err(f"carrier {c} is not in (bring it in with 'in' or 'inhook' first)", ln, ccol,
+                            cls=MachineError, code="carrier")
+            if op == "miss":
+                if row is not None and row[0] != d:
+                    m.end_row()
+                    row = None
+                continue
+            pos = n + m.rack if bed == BACK else n
+            if (row is None or row[0] != d or row[1] != c or (pos - row[2]) * d < 0
+                    or (bed, n) in row[3]):
+                m.begin_row(d, k.carrier_index[c], ln)
+                row = [d, c, pos, set()]
+            row[2] = pos
+            row[3].add((bed, n))
+            if op == "knit":
+                m.knit(bed, n, ln, ocol)
+            elif op == "tuck":
+                m.tuck(bed, n, ln, ocol)
+            else:
+                m.split(bed, n, bed2, n2, ln, ocol)
+        elif op == "xfer":
+            need(2, 2, "N N2")
+            bed, n = k.needle(args[0][0], ln, args[0][1])
+            bed2, n2 = k.needle(args[1][0], ln, args[1][1])
+            m.end_row()
+            row = None
+            m.xfer(bed, n, bed2, n2, ln, ocol)
+        elif op in ("drop", "amiss"):
+            need(1, 1, "N")
+            bed, n = k.needle(args[0][0], ln, args[0][1])
+            m.end_row()
+            row = None
+            if op == "drop":
+                m.drop(bed, n, ln, ocol)
+        elif op == "rack":
+            need(1, 1, "a racking R")
+            try:
+                r = float(args[0][0])
+                if r != r or abs(r) == float("inf"):
+                    raise ValueError
+            except ValueError:
+                raise k.err(f"bad racking {args[0][0]!r}", ln, args[0][1], code="bad-number") from None
+            if r != m.rack:
+                m.end_row()
+                row = None
+            m.set_rack(r, ln, args[0][1])
+        elif op in ("in", "inhook", "out", "outhook", "releasehook"):
+            need(1, None, "a carrier set")
+            cs = k.carriers(args, ln)
+            for c, ccol in cs:
+                if op in ("in", "inhook"):
+                    if c in carriers_in:
+                        raise k.err(f"carrier {c} is already in", ln, ccol, cls=MachineError, code="carrier")
+                    carriers_in.add(c)
+                    if op == "inhook":
+                        hooked.add(c)
+                elif op == "releasehook":
+                    if c not in hooked:
+                        raise k.err(f"releasehook: carrier {c} is not held by the hook", ln, ccol,
+                                    cls=MachineError, code="carrier")
+                    hooked.discard(c)
+                else:
+                    if c not in carriers_in:
+                        raise k.err(f"carrier {c} is not in", ln, ccol, cls=MachineError, code="carrier")
+                    carriers_in.discard(c)
+                    hooked.discard(c)
+                    if row is not None and row[1] == c:
+                        m.end_row()
+                        row = None
+        elif op == "stitch":
+            need(2, 2, "L T (stitch size)")
+            for tok, col in args:
+                try:
+                    float(tok)
+                except ValueError:
+                    raise k.err(f"bad stitch value {tok!r}", ln, col, code="bad-number") from None
+        elif op == "pause":
+            pass
+        elif op.startswith("x-"):
+            if op not in KNOWN_EXTENSIONS:
+                raise k.err(f"unsupported extension {op!r}", ln, ocol, cls=UnsupportedError, code="unsupported")
+            x_count += 1
+        else:
+            raise k.err(f"unknown operation {op!r} (expected one of {' '.join(OPS)} or a known x-*)", ln, ocol,
+                        cls=UnsupportedError if op.isidentifier() else PatternSyntaxError,
+                        code="unknown-op")
+    m.end_row()
+    if not m.l_row:
+        raise k.err("knitout program forms no loops", 0, 0, code="empty")
+    if x_count:
+        header["x-extensions"] = str(x_count)
+    gauge = float(header["Gauge"]) if "Gauge" in header else 0.0
+    return m.finish(fmt="knitout", gauge=gauge, header=header)
