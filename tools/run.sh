@@ -13,6 +13,8 @@ export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST
 if [ -z "${KNIT_KEEP_XDG:-}" ]; then
   export XDG_CONFIG_HOME="$ROOT/.venv/config"
   mkdir -p "$XDG_CONFIG_HOME/rerun"
-  [ -f "$XDG_CONFIG_HOME/rerun/analytics.json" ] || echo '{"analytics_enabled": false}' > "$XDG_CONFIG_HOME/rerun/analytics.json"
+  # A partial file is overwritten by rerun with analytics ON; let rerun write a complete one.
+  grep -q '"analytics_enabled": *false' "$XDG_CONFIG_HOME/rerun/analytics.json" 2>/dev/null \
+    || "$ROOT/.venv/bin/rerun" analytics disable >/dev/null 2>&1 || true
 fi
 exec "$@"

@@ -1,0 +1,1 @@
+"""knit twin command line (`knit`) and its process supervisor."""

@@ -1,0 +1,71 @@
+"""run a scene end to end for a bounded time; leave an .rrd, a bag and a screenshot in bags/"""
+from __future__ import annotations
+
+import argparse
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+
+import yaml
+
+from . import up
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.description = (
+        "Run the whole graph (pattern -> rest state -> DMS sim -> rerun bridge + MCAP recorder) on a scene, the\n"
+        "embedded default when none is given, for --duration wall seconds. It writes bags/<name>/ (rosbag2 MCAP),\n"
+        "bags/<name>.rrd (Rerun recording) and bags/<name>.png (a screenshot, when Xvfb is available), and opens a\n"
+        "viewer when a display exists.")
+    parser.formatter_class = argparse.RawDescriptionHelpFormatter
+    parser.add_argument("scene", nargs="?", help="scene file or built-in name (default: the embedded default)")
+    parser.add_argument("--duration", type=float, default=30.0, help="wall seconds to run (default 30)")
+    parser.add_argument("--name", help="session name (default demo-YYYYmmdd-HHMMSS)")
+    parser.add_argument("--out", default="bags", help="where sessions go (default bags/)")
+    parser.add_argument("--no-screenshot", action="store_true", help="skip the PNG")
+
+
+def run(args: argparse.Namespace) -> int:
+    name = args.name or time.strftime("demo-%Y%m%d-%H%M%S")
+    out = os.path.abspath(args.out)
+    os.makedirs(out, exist_ok=True)
+    bag, rrd, png = os.path.join(out, name), os.path.join(out, name + ".rrd"), os.path.join(out, name + ".png")
+    viewer = "spawn" if os.environ.get("DISPLAY") else "none"
+    params = {"rerun": {"ros__parameters": {"rrd_path": rrd, "viewer": viewer}},
+              "recorder": {"ros__parameters": {"bag_dir": bag}}}
+    with tempfile.NamedTemporaryFile("w", suffix=".yaml", prefix="knit-demo-", delete=False) as f:
+        yaml.safe_dump(params, f)
+    print(f"knit demo: scene {args.scene or '(embedded default)'}, {args.duration:g} s, viewer={viewer}", flush=True)
+    up_args = argparse.Namespace(scene=args.scene, params_file=[f.name], graph=None, only=None,
+                                 duration=args.duration, sigint_timeout=10.0, sigterm_timeout=5.0)
+    try:
+        rc = up.run(up_args)
+    finally:
+        os.unlink(f.name)
+    print("\nknit demo produced:")
+    for path, what in ((rrd, "Rerun recording"), (bag, "MCAP bag (rosbag2 layout)")):
+        print(f"  {what:<26} {path}" + ("" if os.path.exists(path) else "  (missing!)"))
+    if os.path.exists(rrd) and not args.no_screenshot:
+        if _screenshot(rrd, png):
+            print(f"  {'screenshot':<26} {png}")
+    print("\nopen them with:")
+    print(f"  rerun {os.path.relpath(rrd)}              # the recording in the viewer")
+    print(f"  knit replay {os.path.relpath(bag)}        # republish the bag on ROS topics")
+    print(f"  knit bag2rrd {os.path.relpath(bag)} -o x.rrd")
+    ok = rc == 0 and os.path.exists(rrd) and os.path.exists(bag)
+    return 0 if ok else (rc or 1)
+
+
+def _screenshot(rrd: str, png: str) -> bool:
+    rerun = os.path.join(os.path.dirname(sys.executable), "rerun")
+    if not (shutil.which("xvfb-run") and os.path.exists(rerun)):
+        return False
+    try:
+        subprocess.run(["xvfb-run", "-a", rerun, rrd, "--screenshot-to", png, "--window-size", "1280x800"],
+                       check=True, timeout=120, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    except (subprocess.SubprocessError, OSError):
+        return False
+    return os.path.exists(png)

@@ -1,0 +1,94 @@
+"""start the node graph, one process per node (Ctrl-C stops it)"""
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+
+from . import graph
+from .launcher import Supervisor
+
+DESCRIPTION = """\
+Start the knit twin node graph as separate processes, one per node. Each output line is prefixed
+with [node]. Ctrl-C or SIGTERM shuts the graph down: SIGINT, then SIGTERM, then SIGKILL to each node
+that is still running after the timeouts. If a node dies on its own, knit up names it, stops the
+others and exits with status 1. Children never outlive knit up, even if it is SIGKILLed.
+
+Default graph: pattern, rest_state, sim, rerun, recorder. A node whose module is not installed
+stops knit up before anything starts; use --only to run the rest.
+"""
+
+EPILOG = """\
+parameter files (--params-file, ROS 2 parameter-file format, given to every node):
+  Top-level keys are node names (or /** for every node), each with a ros__parameters mapping.
+  A node-named entry overrides /**, and also overrides the scene given on the command line.
+
+    pattern:
+      ros__parameters:
+        pattern_file: my.knit
+    /**:
+      ros__parameters:
+        use_sim_time: false
+
+graph files (--graph, to run another set of nodes):
+
+    nodes:
+      - {name: talker, module: my_pkg.talker_node}           # module with a main()
+      - {name: tool, script: tools/tool.py, args: [--fast], oneshot: true}
+
+  script paths are relative to the graph file; oneshot nodes may exit 0 without stopping the graph.
+
+environment:
+  ROS_AUTOMATIC_DISCOVERY_RANGE defaults to LOCALHOST (set it to SUBNET to talk to other hosts);
+  ROS_DOMAIN_ID is passed through unchanged.
+
+exit status: 0 after a requested shutdown or --duration; 1 if a node died or could not start;
+  2 for bad arguments, files or unavailable node modules.
+"""
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.description = DESCRIPTION
+    parser.epilog = EPILOG
+    parser.formatter_class = argparse.RawDescriptionHelpFormatter
+    parser.add_argument('scene', nargs='?', metavar='SCENE',
+                        help='scene YAML file or built-in scene name; given to every node as parameter "scene"')
+    parser.add_argument('--params-file', action='append', default=[], metavar='FILE',
+                        help='ROS 2 parameter file given to every node (repeatable; later files win)')
+    parser.add_argument('--graph', metavar='FILE', help='graph YAML file to run instead of the default graph')
+    parser.add_argument('--only', metavar='A,B', help='comma-separated node names: start only these')
+    parser.add_argument('--duration', type=float, metavar='S',
+                        help='shut down cleanly after S seconds and exit 0 (demos, tests)')
+    parser.add_argument('--sigint-timeout', type=float, default=5.0, metavar='S',
+                        help='seconds to wait after SIGINT before SIGTERM (default 5)')
+    parser.add_argument('--sigterm-timeout', type=float, default=5.0, metavar='S',
+                        help='seconds to wait after SIGTERM before SIGKILL (default 5)')
+
+
+def run(args: argparse.Namespace) -> int:
+    try:
+        nodes = graph.load_graph_file(args.graph) if args.graph else list(graph.DEFAULT_GRAPH)
+        nodes = graph.select(nodes, None if args.only is None else args.only.split(','))
+        params_files = [os.path.abspath(f) for f in args.params_file]
+        for f in params_files:
+            graph.check_params_file(f)
+    except graph.GraphError as exc:
+        print(f'knit up: {exc}', file=sys.stderr)
+        return 2
+    if not nodes:
+        print('knit up: no nodes selected', file=sys.stderr)
+        return 2
+    problems = graph.unavailable(nodes)
+    if problems:
+        print('knit up: cannot start, some nodes are unavailable:', file=sys.stderr)
+        for p in problems:
+            print(f'  {p}', file=sys.stderr)
+        print('  (build and source the workspace, or leave them out with --only)', file=sys.stderr)
+        return 2
+    scene = args.scene
+    if scene is not None and os.path.exists(scene):
+        scene = os.path.abspath(scene)  # nodes may run with another working directory later
+    specs = graph.build_specs(nodes, params_files, scene)
+    supervisor = Supervisor(specs, sigint_timeout=args.sigint_timeout, sigterm_timeout=args.sigterm_timeout,
+                            duration=args.duration)
+    return supervisor.run()
