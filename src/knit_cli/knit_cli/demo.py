@@ -64,7 +64,8 @@ def _screenshot(rrd: str, png: str) -> bool:
     if not (shutil.which("xvfb-run") and os.path.exists(rerun)):
         return False
     try:
-        subprocess.run(["xvfb-run", "-a", rerun, rrd, "--screenshot-to", png, "--window-size", "1280x800"],
+        subprocess.run(["xvfb-run", "-a", rerun, rrd, "--screenshot-to", png, "--window-size", "1280x800",
+                        "--bind", "127.0.0.1", "--port", "auto"],
                        check=True, timeout=120, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     except (subprocess.SubprocessError, OSError):
         return False

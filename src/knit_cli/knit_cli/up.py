@@ -88,7 +88,36 @@ def run(args: argparse.Namespace) -> int:
     scene = args.scene
     if scene is not None and os.path.exists(scene):
         scene = os.path.abspath(scene)  # nodes may run with another working directory later
+    scene_params = None
+    if not args.graph:
+        # The product graph: the scene (or the embedded default) becomes each node's parameters, given first
+        # so that the user's parameter files win.
+        try:
+            scene_params = _scene_params_file(scene)
+        except ValueError as exc:
+            print(f'knit up: {exc}', file=sys.stderr)
+            return 2
+        params_files = [scene_params] + params_files
+        scene = None
     specs = graph.build_specs(nodes, params_files, scene)
     supervisor = Supervisor(specs, sigint_timeout=args.sigint_timeout, sigterm_timeout=args.sigterm_timeout,
                             duration=args.duration)
-    return supervisor.run()
+    try:
+        return supervisor.run()
+    finally:
+        if scene_params:
+            os.unlink(scene_params)
+
+
+def _scene_params_file(scene):
+    """Write the scene's per-node parameters as a ROS 2 parameter file; returns its path."""
+    import tempfile
+
+    import yaml
+    from knit_sim.scene import load_scene, node_parameters
+
+    loaded = load_scene(scene)
+    print(f'knit up: scene {loaded.name} ({loaded.source})', flush=True)
+    with tempfile.NamedTemporaryFile('w', suffix='.yaml', prefix='knit-scene-', delete=False) as f:
+        yaml.safe_dump(node_parameters(loaded), f)
+    return f.name

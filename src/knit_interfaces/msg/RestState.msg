@@ -8,6 +8,7 @@ YarnArray yarns             # rest control points (velocities empty)
 # Stitches: loop stitch_loop[k] occupies segments [stitch_segment_begin[k], stitch_segment_end[k]) of yarn stitch_yarn[k]
 int32[] stitch_loop
 uint32[] stitch_yarn
+int32[] stitch_row          # row (course) of the stitch's loop, 0 = first knitted
 uint32[] stitch_segment_begin
 uint32[] stitch_segment_end
 float64[] bonding_points    # 4 per stitch (bottom-left, top-left, top-right, bottom-right), xyz, m

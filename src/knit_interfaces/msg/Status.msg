@@ -1,5 +1,5 @@
 # A node's verdict on its last input: OK, or an error that names what and where.
-# Published on <node>/status (reliable, transient-local, depth 1) so late joiners see the last one.
+# Published on /knit/status (reliable, transient-local, depth 1) so late joiners see the last one.
 uint8 OK=0
 uint8 WARN=1
 uint8 ERROR=2

@@ -1,0 +1,157 @@
+"""rosbag2 (Jazzy, metadata version 9) conventions: QoS profile YAML and metadata.yaml. No rclpy.
+
+A QoS profile is a plain dict in rosbag2's v9 form::
+
+    {'history': 'keep_last', 'depth': 1, 'reliability': 'reliable', 'durability': 'transient_local',
+     'deadline': {'sec': .., 'nsec': ..}, 'lifespan': {...}, 'liveliness': 'automatic',
+     'liveliness_lease_duration': {...}, 'avoid_ros_namespace_conventions': False}
+
+In the MCAP channel metadata ``offered_qos_profiles`` it is a YAML *string* holding a list; in
+metadata.yaml the same list is a YAML list. Both are produced from the same dicts here so that
+readers that match connections by QoS (rosbags) see identical values.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import yaml
+
+INFINITE = {'sec': 9223372036, 'nsec': 854775807}   # rmw "infinite" duration as rosbag2 writes it
+METADATA_VERSION = 9
+
+_HISTORY = {0: 'system_default', 1: 'keep_last', 2: 'keep_all', 3: 'unknown'}
+_RELIABILITY = {0: 'system_default', 1: 'reliable', 2: 'best_effort', 3: 'unknown', 4: 'best_available'}
+_DURABILITY = {0: 'system_default', 1: 'transient_local', 2: 'volatile', 3: 'unknown', 4: 'best_available'}
+_LIVELINESS = {0: 'system_default', 1: 'automatic', 2: 'manual_by_node', 3: 'manual_by_topic',
+               4: 'unknown', 5: 'best_available'}
+
+
+def _duration(d) -> dict:
+    if d is None:
+        return dict(INFINITE)
+    if isinstance(d, dict):
+        return {'sec': int(d.get('sec', 0)), 'nsec': int(d.get('nsec', 0))}
+    sec, nsec = d
+    sec, nsec = int(sec), int(nsec)
+    if (sec, nsec) == (0, 0) or sec >= INFINITE['sec']:
+        # rmw reports "unset" (0) or infinite for deadline/lifespan/lease; rosbag2 stores infinite
+        return dict(INFINITE)
+    return {'sec': sec, 'nsec': nsec}
+
+
+def _enum(value, table) -> str:
+    if isinstance(value, str):
+        return value.lower()
+    return table.get(int(value), 'unknown')
+
+
+def qos_dict(history='keep_last', depth=10, reliability='reliable', durability='volatile',
+             deadline=None, lifespan=None, liveliness='automatic', liveliness_lease_duration=None,
+             avoid_ros_namespace_conventions=False) -> dict:
+    """Build a v9 QoS dict. Enums may be rmw integers or names; durations (sec, nsec) tuples."""
+    return {
+        'history': _enum(history, _HISTORY),
+        'depth': int(depth),
+        'reliability': _enum(reliability, _RELIABILITY),
+        'durability': _enum(durability, _DURABILITY),
+        'deadline': _duration(deadline),
+        'lifespan': _duration(lifespan),
+        'liveliness': _enum(liveliness, _LIVELINESS),
+        'liveliness_lease_duration': _duration(liveliness_lease_duration),
+        'avoid_ros_namespace_conventions': bool(avoid_ros_namespace_conventions),
+    }
+
+
+def qos_yaml(profiles: list[dict]) -> str:
+    """Channel-metadata form: a YAML string holding the list of profiles."""
+    return yaml.safe_dump(list(profiles), default_flow_style=None, sort_keys=False)
+
+
+def parse_qos(value) -> list[dict]:
+    """Inverse of qos_yaml; also accepts a list already parsed (metadata.yaml) or older int enums."""
+    if value is None or value == '':
+        return []
+    data = yaml.safe_load(value) if isinstance(value, str) else value
+    if not isinstance(data, list):
+        raise ValueError(f'offered_qos_profiles must be a list, got {type(data).__name__}')
+    out = []
+    for p in data:
+        out.append(qos_dict(
+            history=p.get('history', 'keep_last'), depth=p.get('depth', 0),
+            reliability=p.get('reliability', 'reliable'), durability=p.get('durability', 'volatile'),
+            deadline=p.get('deadline'), lifespan=p.get('lifespan'),
+            liveliness=p.get('liveliness', 'automatic'),
+            liveliness_lease_duration=p.get('liveliness_lease_duration'),
+            avoid_ros_namespace_conventions=p.get('avoid_ros_namespace_conventions', False)))
+    return out
+
+
+def adapt_request(offers: list[dict]) -> dict:
+    """rosbag2 recorder rule: request reliable / transient_local only if every publisher offers it."""
+    reliable = bool(offers) and all(o['reliability'] == 'reliable' for o in offers)
+    latched = bool(offers) and all(o['durability'] == 'transient_local' for o in offers)
+    return {'reliability': 'reliable' if reliable else 'best_effort',
+            'durability': 'transient_local' if latched else 'volatile'}
+
+
+def adapt_offer(offers: list[dict]) -> dict:
+    """Player rule: re-offer the recorded QoS (first profile), with a usable depth.
+
+    rmw endpoint info reports depth 0; a latched topic is then re-offered with depth 1 (the
+    last message, like the original latched publishers), other topics with depth 10.
+    """
+    if not offers:
+        return qos_dict()
+    o = dict(offers[0])
+    if len(offers) > 1:
+        o.update(adapt_request(offers))
+    if o.get('depth', 0) <= 0:
+        o['depth'] = 1 if o['durability'] == 'transient_local' else 10
+    if o['history'] not in ('keep_last', 'keep_all'):
+        o['history'] = 'keep_last'
+    return o
+
+
+@dataclass
+class TopicInfo:
+    name: str
+    type: str                    # pkg/msg/Type
+    offered_qos: list = field(default_factory=list)
+    type_hash: str = ''
+    message_count: int = 0
+    serialization_format: str = 'cdr'
+
+
+def metadata_dict(topics: list[TopicInfo], relative_path: str, start_ns: int, end_ns: int,
+                  ros_distro: str = 'jazzy', custom_data: dict | None = None) -> dict:
+    """The rosbag2_bagfile_information mapping (v9) for one MCAP file."""
+    count = sum(t.message_count for t in topics)
+    if count == 0:
+        start_ns = end_ns = 0
+    duration = max(0, int(end_ns) - int(start_ns))
+    return {'rosbag2_bagfile_information': {
+        'version': METADATA_VERSION,
+        'storage_identifier': 'mcap',
+        'duration': {'nanoseconds': duration},
+        'starting_time': {'nanoseconds_since_epoch': int(start_ns)},
+        'message_count': int(count),
+        'topics_with_message_count': [{
+            'topic_metadata': {
+                'name': t.name, 'type': t.type, 'serialization_format': t.serialization_format,
+                'offered_qos_profiles': [dict(q) for q in t.offered_qos],
+                'type_description_hash': t.type_hash,
+            },
+            'message_count': int(t.message_count),
+        } for t in topics],
+        'compression_format': '',
+        'compression_mode': '',
+        'relative_file_paths': [relative_path],
+        'files': [{'path': relative_path, 'starting_time': {'nanoseconds_since_epoch': int(start_ns)},
+                   'duration': {'nanoseconds': duration}, 'message_count': int(count)}],
+        'custom_data': dict(custom_data or {}),
+        'ros_distro': ros_distro,
+    }}
+
+
+def metadata_yaml(*args, **kwargs) -> str:
+    return yaml.safe_dump(metadata_dict(*args, **kwargs), default_flow_style=False, sort_keys=False)

@@ -1,0 +1,140 @@
+"""Recorder node: raw (serialized) subscriptions -> rosbag2-compatible MCAP bag.
+
+    python -m knit_bridge.recorder_node --ros-args -p bag_dir:=bags/run1 [-p topics:="['/knit/yarn_state']"]
+        [-p topic_regex:='^/knit/'] [-p flush_period:=1.0] [-p chunk_size:=262144]
+
+Topics are discovered every ``discovery_period`` s; a topic is subscribed once it has a publisher,
+with the QoS rosbag2 would request (reliable / transient_local only if every publisher offers it),
+so latched topics published before the recorder started are still recorded. SIGINT/SIGTERM close
+the bag (summary, footer, metadata.yaml). See bag_writer.py for the flush policy and
+bag_recover.py for recovering a SIGKILLed bag.
+"""
+from __future__ import annotations
+
+import re
+import sys
+import time
+from datetime import datetime, timezone
+
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from . import bagformat, msgdefs
+from .bag_writer import BagWriter
+from .msgtypes import message_class
+
+DEFAULT_REGEX = r'^/knit/.*|^/clock$'
+
+
+def select_topic(name: str, topics: list[str], regex: str) -> bool:
+    """Explicit list and/or regex (union); both empty -> all /knit/* topics and /clock."""
+    if not topics and not regex:
+        return re.search(DEFAULT_REGEX, name) is not None
+    return name in topics or (bool(regex) and re.search(regex, name) is not None)
+
+
+def _dur(d) -> tuple[int, int]:
+    ns = int(d.nanoseconds)
+    return ns // 1_000_000_000, ns % 1_000_000_000
+
+
+def offered_qos(endpoint_infos) -> list[dict]:
+    out = []
+    for info in endpoint_infos:
+        q = info.qos_profile
+        out.append(bagformat.qos_dict(
+            history=int(q.history), depth=q.depth, reliability=int(q.reliability),
+            durability=int(q.durability), deadline=_dur(q.deadline), lifespan=_dur(q.lifespan),
+            liveliness=int(q.liveliness), liveliness_lease_duration=_dur(q.liveliness_lease_duration),
+            avoid_ros_namespace_conventions=q.avoid_ros_namespace_conventions))
+    return out
+
+
+class RecorderNode(Node):
+    def __init__(self, **kwargs):
+        super().__init__('knit_recorder', **kwargs)
+        stamp = datetime.now(timezone.utc).strftime('%Y_%m_%d-%H_%M_%S')
+        self.declare_parameter('bag_dir', f'bags/rosbag2_{stamp}')
+        self.declare_parameter('topics', [''])
+        self.declare_parameter('topic_regex', '')
+        self.declare_parameter('flush_period', 1.0)
+        self.declare_parameter('chunk_size', 256 * 1024)
+        self.declare_parameter('discovery_period', 0.25)
+        self.declare_parameter('qos_depth', 100)
+        p = self.get_parameter
+        self.topics = [t for t in p('topics').value if t]
+        self.regex = p('topic_regex').value
+        if self.regex:
+            re.compile(self.regex)
+        self.depth = int(p('qos_depth').value)
+        self.writer = BagWriter(p('bag_dir').value, chunk_size=int(p('chunk_size').value))
+        self.subs = {}
+        self._skipped = set()
+        self.create_timer(float(p('discovery_period').value), self.discover)
+        self.create_timer(float(p('flush_period').value), self.writer.flush)
+        self.get_logger().info(f'recording to {self.writer.path}')
+        self.discover()
+
+    def discover(self):
+        for name, types in self.get_topic_names_and_types():
+            if name in self.subs or name in self._skipped or not select_topic(name, self.topics, self.regex):
+                continue
+            if len(types) != 1:
+                self._skip(name, f'has {len(types)} types {types}')
+                continue
+            pubs = self.get_publishers_info_by_topic(name)
+            if not pubs:
+                continue  # subscribe once a publisher exists, so its QoS is known
+            type_name = msgdefs.normalize_type(types[0])
+            try:
+                cls = message_class(type_name)
+                offers = offered_qos(pubs)
+                th = msgdefs.type_hash(type_name) or str(getattr(pubs[0], 'topic_type_hash', ''))
+                self.writer.add_topic(name, type_name, offers, type_hash=th)
+            except (ImportError, FileNotFoundError, ValueError) as e:
+                self._skip(name, str(e))
+                continue
+            req = bagformat.adapt_request(offers)
+            qos = QoSProfile(
+                history=HistoryPolicy.KEEP_LAST, depth=self.depth,
+                reliability=(ReliabilityPolicy.RELIABLE if req['reliability'] == 'reliable'
+                             else ReliabilityPolicy.BEST_EFFORT),
+                durability=(DurabilityPolicy.TRANSIENT_LOCAL if req['durability'] == 'transient_local'
+                            else DurabilityPolicy.VOLATILE))
+            self.subs[name] = self.create_subscription(
+                cls, name, lambda data, info, t=name: self.on_message(t, data, info), qos, raw=True)
+            self.get_logger().info(f'recording {name} [{type_name}] {req}')
+
+    def _skip(self, name, why):
+        self._skipped.add(name)
+        self.get_logger().warning(f'not recording {name}: {why}')
+
+    def on_message(self, topic, data, info):
+        recv = int(info.get('received_timestamp', 0)) if isinstance(info, dict) else 0
+        sent = int(info.get('source_timestamp', 0)) if isinstance(info, dict) else 0
+        recv = recv or time.time_ns()
+        self.writer.write(topic, data, recv, sent or recv)
+
+    def close(self):
+        self.writer.close()
+
+
+def main(argv=None):
+    rclpy.init(args=sys.argv if argv is None else argv)
+    node = None
+    try:
+        node = RecorderNode()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.close()
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == '__main__':
+    main()

@@ -1,0 +1,356 @@
+"""Rerun logging of the knit graph's messages: the ONE function used by the live bridge and bag2rrd.
+
+No rclpy: messages are duck-typed (rclpy message objects, or anything with the same attribute
+names; array fields may be array.array, numpy arrays or lists). All geometry is vectorized
+(numpy + a prebuilt Arrow ListArray for the ragged line strips).
+
+Entities
+    /world                      static ViewCoordinates (right-handed, Z up), metres
+    /world/yarns                LineStrips3D; colour per yarn, or per spline segment by strain
+    /world/contacts             Points3D, binding contact points evaluated on the current state
+    /world/rest/bonding_points  Points3D, RestState.bonding_points (front/back bed colours)
+    /world/rest/yarns           LineStrips3D of the rest state (hidden in the default blueprint)
+    /stats/energy/<effect>      Scalars per SimDiagnostics.effect_names, plus /stats/energy/kinetic
+    /stats/residual/constraint  Scalars, max |C(q)| (m)
+    /stats/perf/{real_time_factor,dt,step_wall_time}
+    /status                     TextLog of Status messages and of the bridge's own input errors
+    /topology                   TextDocument: pattern summary and text
+Timelines: ``sim_time`` (duration, from YarnState/SimDiagnostics.sim_time; other messages are
+stamped with the last known sim time) and ``frame`` (sequence, +1 per YarnState).
+"""
+from __future__ import annotations
+
+import re
+
+import numpy as np
+import pyarrow as pa
+import rerun as rr
+import rerun.blueprint as rrb
+
+APP_ID = 'knit_twin'
+
+TOPIC_TOPOLOGY = '/knit/topology'
+TOPIC_REST = '/knit/rest_state'
+TOPIC_YARN = '/knit/yarn_state'
+TOPIC_DIAG = '/knit/sim_diagnostics'
+TOPIC_STATUS = '/knit/status'
+TOPIC_CLOCK = '/clock'
+TOPIC_MARKERS = '/knit/markers'
+TOPIC_TYPES = {
+    TOPIC_TOPOLOGY: 'knit_interfaces/msg/Topology',
+    TOPIC_REST: 'knit_interfaces/msg/RestState',
+    TOPIC_YARN: 'knit_interfaces/msg/YarnState',
+    TOPIC_DIAG: 'knit_interfaces/msg/SimDiagnostics',
+    TOPIC_STATUS: 'knit_interfaces/msg/Status',
+    TOPIC_CLOCK: 'rosgraph_msgs/msg/Clock',
+    TOPIC_MARKERS: 'visualization_msgs/msg/MarkerArray',
+}
+VISUAL_TOPICS = (TOPIC_TOPOLOGY, TOPIC_REST, TOPIC_YARN, TOPIC_DIAG, TOPIC_STATUS)
+
+# list<fixed_size_list<float not null>[3] not null>, written out (the rerun constant is private)
+STRIP_TYPE = pa.list_(pa.field('item', pa.list_(pa.field('item', pa.float32(), nullable=False), 3),
+                               nullable=False))
+
+PALETTE = np.array([  # 0xRRGGBBAA, colour-blind friendly-ish, cycled per yarn
+    0x1F77B4FF, 0xFF7F0EFF, 0x2CA02CFF, 0xD62728FF, 0x9467BDFF, 0x8C564BFF,
+    0xE377C2FF, 0x17BECFFF, 0xBCBD22FF, 0x7F7F7FFF], dtype=np.uint32)
+BED_COLORS = np.array([0xFFD700FF, 0x00CED1FF], dtype=np.uint32)  # front, back
+CONTACT_COLOR = 0xFF00FFFF
+
+# Catmull-Rom blending coefficients are linear in the tension t: C(t) = CR_A + t * CR_B
+# (same matrix as knit_sim.spline.catmull_rom, columns = powers u^0..u^3).
+CR_A = np.array([[0, 0, 0, 0], [1, 0, -3, 2], [0, 0, 3, -2], [0, 0, 0, 0]], dtype=float)
+CR_B = np.array([[0, -1, 2, -1], [0, 0, 1, -1], [0, 1, -2, 1], [0, 0, -1, 1]], dtype=float)
+
+
+class InputError(ValueError):
+    """A message the bridge cannot draw; the text names topic, field and index."""
+
+
+def _np(x, dtype) -> np.ndarray:
+    return np.asarray(x, dtype=dtype)
+
+
+def _powers(u: np.ndarray) -> np.ndarray:
+    return np.stack([np.ones_like(u), u, u * u, u * u * u], axis=-1)
+
+
+def entity_name(s: str) -> str:
+    return re.sub(r'[^A-Za-z0-9_\-]', '_', s) or '_'
+
+
+# ---------------------------------------------------------------- geometry (pure numpy)
+
+class YarnGeometry:
+    """Validated, flattened yarn arrays of a YarnArray."""
+
+    def __init__(self, yarns, where: str):
+        off = _np(yarns.point_offsets, np.int64)
+        pts = _np(yarns.points, np.float64)
+        if off.ndim != 1 or len(off) < 1:
+            raise InputError(f'{where}: yarns.point_offsets is empty')
+        ny = len(off) - 1
+        if off[0] != 0 or np.any(np.diff(off) < 0):
+            raise InputError(f'{where}: yarns.point_offsets must start at 0 and not decrease')
+        if len(pts) != 3 * off[-1]:
+            raise InputError(f'{where}: yarns.points has {len(pts)} values, expected 3 * '
+                             f'point_offsets[-1] = {3 * off[-1]}')
+        n = np.diff(off)
+        short = np.flatnonzero(n < 4)
+        if len(short):
+            raise InputError(f'{where}: yarn {short[0]} has {n[short[0]]} control points, '
+                             f'a spline yarn needs at least 4')
+        bad = np.flatnonzero(~np.isfinite(pts))
+        if len(bad):
+            p = bad[0] // 3
+            y = int(np.searchsorted(off, p, side='right') - 1)
+            raise InputError(f'{where}: non-finite control point {p} (yarn {y}, value {pts[bad[0]]})')
+        tension = _np(yarns.tension, np.float64)
+        radius = _np(yarns.radius, np.float64)
+        if len(tension) == 0:
+            tension = np.full(ny, 0.5)
+        if len(tension) != ny or len(radius) != ny:
+            raise InputError(f'{where}: tension ({len(tension)}) and radius ({len(radius)}) '
+                             f'need one value per yarn ({ny})')
+        if not (np.all(np.isfinite(tension)) and np.all((tension > 0) & (tension <= 2))):
+            raise InputError(f'{where}: Catmull-Rom tension must be in (0, 2]')
+        if not (np.all(np.isfinite(radius)) and np.all(radius > 0)):
+            raise InputError(f'{where}: yarn radius must be finite and > 0 (m)')
+        self.offsets, self.points, self.tension, self.radius = off, pts.reshape(-1, 3), tension, radius
+        self.n_yarns = ny
+        nseg = n - 3
+        self.nseg = nseg
+        self.seg_yarn = np.repeat(np.arange(ny), nseg)
+        first = np.concatenate([[0], np.cumsum(nseg)[:-1]])
+        local = np.arange(len(self.seg_yarn)) - first[self.seg_yarn]
+        self.seg_start = off[:-1][self.seg_yarn] + local        # global index of q_j
+        self.seg_last = local == nseg[self.seg_yarn] - 1
+
+    def evaluate(self, seg_start: np.ndarray, seg_yarn: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """Points at (segment, u) pairs, any yarns: (...,) -> (..., 3)."""
+        pw = _powers(np.asarray(u, float))
+        w = pw @ CR_A.T + self.tension[seg_yarn][..., None] * (pw @ CR_B.T)   # (..., 4)
+        q = self.points[seg_start[..., None] + np.arange(4)]                 # (..., 4, 3)
+        return np.einsum('...k,...kd->...d', w, q)
+
+    def sample_segments(self, per_segment: int) -> np.ndarray:
+        """Every spline segment sampled at per_segment+1 parameters in [0,1]: (S, K, 3)."""
+        u = np.linspace(0.0, 1.0, per_segment + 1)
+        pw = _powers(u)
+        wa, wb = pw @ CR_A.T, pw @ CR_B.T                                     # (K, 4)
+        w = wa[None] + self.tension[self.seg_yarn][:, None, None] * wb[None]  # (S, K, 4)
+        q = self.points[self.seg_start[:, None] + np.arange(4)]               # (S, 4, 3)
+        return np.einsum('skc,scd->skd', w, q)
+
+    def polylines(self, per_segment: int):
+        """One polyline per yarn, identical to spline.sample(points, per_segment): (flat, offsets)."""
+        seg = self.sample_segments(per_segment)
+        keep = np.ones(seg.shape[:2], bool)
+        keep[:, -1] = self.seg_last
+        flat = seg[keep]
+        lengths = self.nseg * per_segment + 1
+        return flat, np.concatenate([[0], np.cumsum(lengths)])
+
+
+def segment_lengths(seg_pts: np.ndarray) -> np.ndarray:
+    return np.linalg.norm(np.diff(seg_pts, axis=1), axis=2).sum(axis=1)
+
+
+def strain_colors(strain: np.ndarray, strain_range: float) -> np.ndarray:
+    """Diverging map: blue (compressed) - light grey (rest) - red (stretched), packed RGBA."""
+    s = np.clip(strain / strain_range, -1.0, 1.0)
+    grey = np.array([220.0, 220.0, 220.0])
+    red, blue = np.array([214.0, 39.0, 40.0]), np.array([31.0, 119.0, 180.0])
+    a = np.abs(s)[:, None]
+    target = np.where(s[:, None] >= 0, red, blue)
+    rgb = np.rint(grey + a * (target - grey)).astype(np.uint32)
+    return (rgb[:, 0] << 24) | (rgb[:, 1] << 16) | (rgb[:, 2] << 8) | np.uint32(0xFF)
+
+
+def strip_array(flat: np.ndarray, offsets: np.ndarray) -> pa.ListArray:
+    values = pa.array(np.ascontiguousarray(flat, dtype=np.float32).ravel(), pa.float32())
+    pts = pa.FixedSizeListArray.from_arrays(values, type=STRIP_TYPE.value_type)
+    return pa.ListArray.from_arrays(pa.array(np.asarray(offsets, np.int32)), pts, type=STRIP_TYPE)
+
+
+def blueprint() -> rrb.Blueprint:
+    return rrb.Blueprint(
+        rrb.Horizontal(
+            rrb.Spatial3DView(name='yarns', origin='/world', contents=['+ /world/**', '- /world/rest/yarns']),
+            rrb.Vertical(
+                rrb.TimeSeriesView(name='energy (J)', origin='/stats/energy'),
+                rrb.TimeSeriesView(name='constraint residual (m)', origin='/stats/residual'),
+                rrb.TimeSeriesView(name='performance', origin='/stats/perf'),
+                rrb.TextLogView(name='status', origin='/status'),
+                row_shares=[3, 2, 2, 2]),
+            column_shares=[3, 2]),
+        rrb.TimePanel(timeline='sim_time'),
+        collapse_panels=False)
+
+
+# ---------------------------------------------------------------- the logger
+
+class SceneLogger:
+    """Turns graph messages into Rerun rows. ``log(topic, msg)`` is the single entry point."""
+
+    def __init__(self, rec: rr.RecordingStream, color_mode: str = 'yarn', show_bindings: bool = True,
+                 per_segment: int = 6, strain_range: float = 0.05):
+        if color_mode not in ('yarn', 'strain'):
+            raise ValueError(f"color_mode must be 'yarn' or 'strain', got {color_mode!r}")
+        if per_segment < 1:
+            raise ValueError('per_segment must be >= 1')
+        self.rec = rec
+        self.color_mode = color_mode
+        self.show_bindings = bool(show_bindings)
+        self.per_segment = int(per_segment)
+        self.strain_range = float(strain_range)
+        self.frame = -1
+        self.sim_time = 0.0
+        self.rest = None            # (generation, YarnGeometry, rest segment lengths, bindings)
+        self.rest_contacts = None
+        self._static_done = False
+        self.counts: dict[str, int] = {}
+        self._warned: set[str] = set()
+
+    # -- time
+    def _stamp(self):
+        self.rec.set_time('frame', sequence=max(self.frame, 0))
+        self.rec.set_time('sim_time', duration=float(self.sim_time))
+
+    def _static(self):
+        if not self._static_done:
+            self.rec.log('/world', rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+            self._static_done = True
+
+    def log(self, topic: str, msg) -> None:
+        """Log one message. Raises InputError (after logging it to /status) for bad input."""
+        handler = {TOPIC_TOPOLOGY: self.log_topology, TOPIC_REST: self.log_rest_state,
+                   TOPIC_YARN: self.log_yarn_state, TOPIC_DIAG: self.log_diagnostics,
+                   TOPIC_STATUS: self.log_status}.get(topic)
+        if handler is None:
+            return
+        self._static()
+        try:
+            handler(msg)
+        except InputError as e:
+            self.log_error(str(e))
+            raise
+        self.counts[topic] = self.counts.get(topic, 0) + 1
+
+    def log_error(self, text: str, level: str = 'ERROR') -> None:
+        self._stamp()
+        self.rec.log('/status', rr.TextLog(f'[knit_bridge] {text}', level=level))
+
+    def log_topology(self, msg) -> None:
+        self._stamp()
+        n_loops = len(msg.loop_row)
+        rows = len(msg.row_direction)
+        text = (f'# Topology generation {msg.generation}\n\n'
+                f'source `{msg.source}`, format {msg.format}, {n_loops} loops, {rows} rows, '
+                f'{msg.needle_count} needles from {msg.min_needle}, '
+                f'{len(msg.through_child)} pull-throughs, gauge {msg.gauge:g}/in\n\n'
+                f'```\n{msg.pattern_text}\n```\n')
+        self.rec.log('/topology', rr.TextDocument(text, media_type=rr.MediaType.MARKDOWN))
+
+    def log_rest_state(self, msg) -> None:
+        where = f'{TOPIC_REST} generation {msg.generation}'
+        geo = YarnGeometry(msg.yarns, where)
+        seg = geo.sample_segments(self.per_segment)
+        bp = _np(msg.bonding_points, np.float64)
+        if len(bp) % 3:
+            raise InputError(f'{where}: bonding_points has {len(bp)} values, not a multiple of 3')
+        bp = bp.reshape(-1, 3)
+        if not np.all(np.isfinite(bp)):
+            raise InputError(f'{where}: non-finite bonding point')
+        b = msg.bindings
+        ca = [_np(b.contact_yarn_a, np.int64), _np(b.contact_segment_a, np.int64), _np(b.contact_u_a, float)]
+        cb = [_np(b.contact_yarn_b, np.int64), _np(b.contact_segment_b, np.int64), _np(b.contact_u_b, float)]
+        contacts = None
+        if len(ca[0]):
+            if len({len(a) for a in ca + cb}) != 1:
+                raise InputError(f'{where}: bindings.contact_* arrays differ in length')
+            yarn = np.concatenate([ca[0], cb[0]])
+            segj = np.concatenate([ca[1], cb[1]])
+            u = np.concatenate([ca[2], cb[2]])
+            if np.any(yarn < 0) or np.any(yarn >= geo.n_yarns):
+                raise InputError(f'{where}: binding contact names yarn outside 0..{geo.n_yarns - 1}')
+            if np.any(segj < 0) or np.any(segj >= geo.nseg[yarn]):
+                k = int(np.flatnonzero((segj < 0) | (segj >= geo.nseg[yarn]))[0])
+                raise InputError(f'{where}: binding contact {k % len(ca[0])} names segment {segj[k]} '
+                                 f'of yarn {yarn[k]} which has {geo.nseg[yarn[k]]} segments')
+            if not np.all(np.isfinite(u)):
+                raise InputError(f'{where}: non-finite binding contact parameter u')
+            contacts = (yarn, segj, np.clip(u, 0.0, 1.0))
+        self.rest = (int(msg.generation), geo, segment_lengths(seg))
+        self.rest_contacts = contacts
+        self._stamp()
+        flat, offs = geo.polylines(self.per_segment)
+        self.rec.log('/world/rest/yarns', rr.LineStrips3D(
+            strip_array(flat, offs), radii=geo.radius.astype(np.float32),
+            colors=PALETTE[np.arange(geo.n_yarns) % len(PALETTE)]))
+        if len(bp) and self.show_bindings:
+            bed = _np(msg.bonding_bed, np.int64)
+            colors = BED_COLORS[np.clip(bed, 0, 1)] if len(bed) == len(bp) else BED_COLORS[0]
+            self.rec.log('/world/rest/bonding_points', rr.Points3D(
+                bp, radii=np.float32(0.6 * np.median(geo.radius)), colors=colors))
+
+    def log_yarn_state(self, msg) -> None:
+        where = f'{TOPIC_YARN} sim_time {msg.sim_time}'
+        if not np.isfinite(msg.sim_time):
+            raise InputError(f'{where}: sim_time is not finite')
+        geo = YarnGeometry(msg.yarns, where)
+        self.frame += 1
+        self.sim_time = float(msg.sim_time)
+        self._stamp()
+        radius = geo.radius.astype(np.float32)
+        rest_ok = (self.rest is not None and len(self.rest[2]) == len(geo.seg_yarn)
+                   and np.array_equal(self.rest[1].nseg, geo.nseg))
+        if self.color_mode == 'strain' and rest_ok:
+            seg = geo.sample_segments(self.per_segment)
+            strain = segment_lengths(seg) / np.maximum(self.rest[2], 1e-12) - 1.0
+            k = seg.shape[1]
+            offs = np.arange(len(seg) + 1) * k
+            strips = strip_array(seg.reshape(-1, 3), offs)
+            self.rec.log('/world/yarns', rr.LineStrips3D(
+                strips, radii=radius[geo.seg_yarn], colors=strain_colors(strain, self.strain_range)))
+        else:
+            if self.color_mode == 'strain' and 'strain' not in self._warned:
+                self._warned.add('strain')
+                self.log_error(f'{where}: no matching rest state yet; colouring per yarn', 'WARN')
+            flat, offs = geo.polylines(self.per_segment)
+            self.rec.log('/world/yarns', rr.LineStrips3D(
+                strip_array(flat, offs), radii=radius,
+                colors=PALETTE[np.arange(geo.n_yarns) % len(PALETTE)]))
+        if self.show_bindings and self.rest_contacts is not None and rest_ok:
+            yarn, segj, u = self.rest_contacts
+            start = geo.offsets[:-1][yarn] + segj
+            pos = geo.evaluate(start, yarn, u)
+            self.rec.log('/world/contacts', rr.Points3D(
+                pos, radii=np.float32(0.5 * np.median(radius)), colors=np.uint32(CONTACT_COLOR)))
+
+    def log_diagnostics(self, msg) -> None:
+        where = f'{TOPIC_DIAG} sim_time {msg.sim_time}'
+        names = list(msg.effect_names)
+        energy = _np(msg.effect_energy, np.float64)
+        if len(names) != len(energy):
+            raise InputError(f'{where}: {len(names)} effect_names but {len(energy)} effect_energy values')
+        if np.isfinite(msg.sim_time):
+            self.sim_time = float(msg.sim_time)
+        self._stamp()
+        for name, e in zip(names, energy):
+            self.rec.log(f'/stats/energy/{entity_name(name)}', rr.Scalars(float(e)))
+        self.rec.log('/stats/energy/kinetic', rr.Scalars(float(msg.kinetic_energy)))
+        self.rec.log('/stats/residual/constraint', rr.Scalars(float(msg.constraint_residual)))
+        self.rec.log('/stats/perf/real_time_factor', rr.Scalars(float(msg.real_time_factor)))
+        self.rec.log('/stats/perf/dt', rr.Scalars(float(msg.dt)))
+        self.rec.log('/stats/perf/step_wall_time', rr.Scalars(float(msg.step_wall_time)))
+
+    def log_status(self, msg) -> None:
+        self._stamp()
+        level = {0: 'INFO', 1: 'WARN', 2: 'ERROR'}.get(int(msg.level), 'ERROR')
+        loc = ''
+        if msg.source:
+            loc = f' ({msg.source}' + (f':{msg.line}' if msg.line else '') + \
+                  (f':{msg.column}' if msg.column else '') + ')'
+        code = f' {msg.code}:' if msg.code else ''
+        self.rec.log('/status', rr.TextLog(f'[{msg.node}]{code} {msg.message}{loc}', level=level))
