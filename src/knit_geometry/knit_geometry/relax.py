@@ -1,0 +1,71 @@
+"""Clearance relaxation: push apart yarn parts that the stitch layout left closer than the target.
+
+The layout (stitch.py) is exact for plain tyings (>= 2.2 yarn radii everywhere), but stacked held
+loops, floats and steep cable legs come closer.  This pass moves control points, never across
+another yarn: each too-close pair of centre-line samples is pushed apart along its own separation
+vector, the push being spread over the control points of both samples by least squares
+(delta q_k = w_k * delta / sum w^2, w the spline basis weights).  Iterates until every pair of
+different yarn parts is at least ``target`` apart or ``iterations`` are spent.
+"""
+from __future__ import annotations
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from knit_sim.spline import catmull_rom
+
+
+def _samples(yarns, offsets, tension, per):
+    segs, us, yid = [], [], []
+    for i, q in enumerate(yarns):
+        nseg = len(q) - 3
+        u = np.linspace(0.0, 1.0, per, endpoint=False)
+        segs.append(np.repeat(np.arange(nseg), per)); us.append(np.tile(u, nseg)); yid.append(np.full(nseg * per, i))
+    seg, u, yid = np.concatenate(segs), np.concatenate(us), np.concatenate(yid)
+    W = catmull_rom(tension).weights(u)                                 # (m, 4)
+    I = offsets[yid][:, None] + seg[:, None] + np.arange(4)             # (m, 4) global control points
+    return W, I, yid
+
+
+def relax_clearance(yarns, tension: float, radius: float, target_ratio: float = 2.05,
+                    iterations: int = 60, per_segment: int = 12, exclude_ratio: float = 1.5 * np.pi):
+    """Return (new yarns, iterations used, smallest examined distance in radii before the last pass)."""
+    sizes = np.array([len(y) for y in yarns])
+    offsets = np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64)
+    q = np.concatenate(yarns, axis=0).copy()
+    W, I, yid = _samples(yarns, offsets, tension, per_segment)
+    target = target_ratio * radius
+    ex = exclude_ratio * radius
+    used = 0
+    worst = np.inf
+    for it in range(iterations):
+        p = np.einsum("mj,mjd->md", W, q[I])
+        # arc length along each yarn (for the same-part exclusion)
+        step = np.linalg.norm(np.diff(p, axis=0), axis=1)
+        step[yid[1:] != yid[:-1]] = 0.0
+        arc = np.concatenate([[0.0], np.cumsum(step)])
+        pairs = cKDTree(p).query_pairs(target, output_type="ndarray")
+        if len(pairs):
+            a, b = pairs[:, 0], pairs[:, 1]
+            keep = ~((yid[a] == yid[b]) & (np.abs(arc[a] - arc[b]) < ex))
+            a, b = a[keep], b[keep]
+        else:
+            a = b = np.zeros(0, np.int64)
+        if len(a) == 0:
+            worst = np.inf
+            break
+        d = p[a] - p[b]
+        dist = np.linalg.norm(d, axis=1)
+        worst = float(dist.min() / radius)
+        n = d / np.maximum(dist, 1e-15)[:, None]
+        push = 0.5 * (target * 1.02 - dist)[:, None] * n                   # each side moves half
+        dq = np.zeros_like(q)
+        cnt = np.zeros(len(q))
+        for side, sgn in ((a, 1.0), (b, -1.0)):
+            w = W[side]
+            coef = w / (w * w).sum(axis=1, keepdims=True)                   # least-squares spread
+            np.add.at(dq, I[side].reshape(-1), (coef[:, :, None] * (sgn * push)[:, None, :]).reshape(-1, 3))
+            np.add.at(cnt, I[side].reshape(-1), np.abs(coef).reshape(-1))
+        q += 0.7 * dq / np.maximum(cnt, 1.0)[:, None]
+        used = it + 1
+    return [q[offsets[i]:offsets[i + 1]] for i in range(len(yarns))], used, worst

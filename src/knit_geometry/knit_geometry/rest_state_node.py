@@ -1,0 +1,96 @@
+"""Rest-state node: latched topology -> latched rest state (yarns + bindings) and a MarkerArray of the yarns."""
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+from geometry_msgs.msg import Point
+from rclpy.node import Node
+from visualization_msgs.msg import Marker, MarkerArray
+
+from knit_interfaces.msg import RestState as RestStateMsg
+from knit_interfaces.msg import Topology as TopologyMsg
+from knit_ros.msgconv import arrays, fill
+from knit_ros.node import StatusReporter, run
+from knit_ros.qos import LATCHED, MARKERS, REST_STATE, TOPOLOGY
+from knit_sim.spline import catmull_rom
+from knit_topology import convert
+
+from . import GeometryParams, build_rest_state, to_fields
+
+_SCALARS = (bool, int, float, str)
+
+
+class RestStateNode(Node):
+    def __init__(self):
+        super().__init__("rest_state")
+        # Every geometry parameter is a ROS parameter of the same name and unit (see GeometryParams).
+        defaults = GeometryParams()
+        self._param_names = []
+        for f in dataclasses.fields(GeometryParams):
+            value = getattr(defaults, f.name)
+            if isinstance(value, _SCALARS):
+                self.declare_parameter(f.name, value)
+                self._param_names.append(f.name)
+        self.status = StatusReporter(self)
+        self.pub = self.create_publisher(RestStateMsg, REST_STATE, LATCHED)
+        self.markers = self.create_publisher(MarkerArray, MARKERS, LATCHED)
+        self.generation = 0
+        self.create_subscription(TopologyMsg, TOPOLOGY, self._on_topology, LATCHED)
+
+    def _params(self) -> GeometryParams:
+        values = {n: self.get_parameter(n).value for n in self._param_names}
+        return GeometryParams(**values)
+
+    def _on_topology(self, msg: TopologyMsg):
+        try:
+            fields = arrays(msg)
+            topo = convert.from_fields(fields)
+            rest = build_rest_state(topo, self._params())
+            out = fill(RestStateMsg(), to_fields(rest))
+        except Exception as exc:  # noqa: BLE001 - any failure keeps the last good rest state
+            self.status.error(getattr(exc, "code", "rest_state_failed"),
+                              f"topology {msg.generation} from {msg.source}: {exc}",
+                              source=msg.source, generation=self.generation)
+            return
+        self.generation += 1
+        out.generation = self.generation
+        out.topology_generation = msg.generation
+        out.header.stamp = self.get_clock().now().to_msg()
+        self.pub.publish(out)
+        self.markers.publish(yarn_markers(out, self.get_clock().now().to_msg()))
+        n_pts = len(out.yarns.points) // 3
+        self.status.ok(f"rest state {self.generation}: {len(out.yarns.point_offsets) - 1} yarns, {n_pts} control "
+                       f"points, {len(out.bindings.row_offsets) - 1 if len(out.bindings.row_offsets) else 0} "
+                       f"binding constraints (topology {msg.generation})", generation=self.generation)
+
+
+def yarn_markers(rest: RestStateMsg, stamp, per_segment: int = 4) -> MarkerArray:
+    """One LINE_STRIP per yarn, sampled from the spline, for RViz/Foxglove users."""
+    pts = np.frombuffer(rest.yarns.points, np.float64).reshape(-1, 3)
+    offs = np.frombuffer(rest.yarns.point_offsets, np.uint32)
+    tension = np.frombuffer(rest.yarns.tension, np.float64)
+    radius = np.frombuffer(rest.yarns.radius, np.float64)
+    out = MarkerArray()
+    out.markers.append(Marker(action=Marker.DELETEALL))
+    for i in range(len(offs) - 1):
+        poly = catmull_rom(float(tension[i])).sample(pts[offs[i]:offs[i + 1]], per_segment)
+        m = Marker(type=Marker.LINE_STRIP, action=Marker.ADD, id=i, ns="yarns")
+        m.header.frame_id = "fabric"
+        m.header.stamp = stamp
+        m.scale.x = 2.0 * float(radius[i])
+        hue = (i * 0.618034) % 1.0
+        m.color.r, m.color.g, m.color.b, m.color.a = 0.5 + 0.5 * np.cos(6.283 * hue), 0.5 + 0.5 * np.cos(
+            6.283 * (hue - 1 / 3)), 0.5 + 0.5 * np.cos(6.283 * (hue - 2 / 3)), 1.0
+        m.pose.orientation.w = 1.0
+        m.points = [Point(x=float(x), y=float(y), z=float(z)) for x, y, z in poly]
+        out.markers.append(m)
+    return out
+
+
+def main(argv=None):
+    return run(RestStateNode, argv)
+
+
+if __name__ == "__main__":
+    main()
