@@ -7,7 +7,7 @@ uint64 steps                # accepted steps since (re)build
 uint64 rejected_steps       # rejected (retried smaller) steps since (re)build
 float64 constraint_residual # max |C(q)| over binding constraints, m
 float64 kinetic_energy      # J
-string[] effect_names       # effects the scene built, in evaluation order
+string[] effect_names       # effects the scene built, in evaluation order, then "linear_solve" and "factorization"
 float64[] effect_energy     # potential energy per effect, J (0 for non-conservative effects)
 float64[] effect_time       # wall time per step spent in each effect, s
 float64 step_wall_time      # mean wall time per accepted step, s

@@ -1,0 +1,282 @@
+"""Scene runner: rest state (message fields) + scene -> Model; a paced, pausable, rebuildable simulation.
+
+Pure (no ROS): the sim node is a thin adapter around SimRunner. Everything physical is in Model/Simulator;
+this module only resolves what a scene names (point selectors, effect parameters taken from the rest state),
+carries state across rebuilds and collects diagnostics.
+"""
+from __future__ import annotations
+
+import hashlib
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from .errors import KnitSimError, ModelError, SimulationError
+from .integrators import Simulator
+from .material import Material, Yarn
+from .model import INTEGRATORS, IntegratorOptions, Model, State
+from .scene import Scene, SceneError
+
+# Effects whose arrays come from the rest state's Bindings (the scene only tunes them).
+_FROM_BINDINGS = {
+    "bindings": ("row_offsets", "point_index", "weight"),
+    "orientation_springs": ("spring_offsets", "spring_point_index", "spring_weight", "spring_rest_length",
+                            "spring_stiffness"),
+}
+# Effects that act on control points chosen with `select` (or explicit `points`).
+_SELECTS = {"pins", "prescribed_motion", "load"}
+_INTEGRATOR_KEYS = {"name", "dt"} | set(IntegratorOptions.__dataclass_fields__)
+
+
+@dataclass(frozen=True)
+class RestInput:
+    """The parts of a RestState message the mechanics needs, as numpy arrays (SI units)."""
+
+    generation: int
+    point_offsets: np.ndarray      # (Y+1,)
+    points: np.ndarray             # (N, 3) m
+    tension: np.ndarray            # (Y,)
+    radius: np.ndarray             # (Y,) m
+    linear_density: np.ndarray     # (Y,) kg/m
+    stitch_yarn: np.ndarray
+    stitch_row: np.ndarray
+    stitch_segment_begin: np.ndarray
+    stitch_segment_end: np.ndarray
+    bindings: dict
+
+    @classmethod
+    def from_fields(cls, f: dict) -> "RestInput":
+        """From knit_ros.msgconv.arrays(RestState msg) (or knit_geometry.to_fields); validates shapes."""
+        y = f.get("yarns") or {}
+        try:
+            offs = np.asarray(y["point_offsets"], dtype=np.int64)
+            pts = np.asarray(y["points"], dtype=float)
+        except KeyError as exc:
+            raise ModelError(f"rest state has no yarns.{exc.args[0]}") from None
+        if offs.size < 2 or offs[0] != 0 or np.any(np.diff(offs) < 4):
+            raise ModelError(f"rest state: yarns.point_offsets {offs[:8].tolist()}... must start at 0 and give "
+                             f">= 4 control points per yarn")
+        if pts.size != 3 * offs[-1]:
+            raise ModelError(f"rest state: yarns.points has {pts.size} values, point_offsets says "
+                             f"{offs[-1]} points ({3 * offs[-1]} values)")
+        pts = pts.reshape(-1, 3)
+        if not np.isfinite(pts).all():
+            raise ModelError(f"rest state: control point {int(np.argwhere(~np.isfinite(pts))[0, 0])} is not finite")
+        ny = offs.size - 1
+        per_yarn = {}
+        for key in ("tension", "radius", "linear_density"):
+            a = np.asarray(y.get(key, ()), dtype=float)
+            if a.size != ny:
+                raise ModelError(f"rest state: yarns.{key} has {a.size} values for {ny} yarns")
+            per_yarn[key] = a
+        st = {k: np.asarray(f.get(k, ()), dtype=np.int64) for k in
+              ("stitch_yarn", "stitch_row", "stitch_segment_begin", "stitch_segment_end")}
+        if len({v.size for v in st.values()}) > 1:
+            raise ModelError("rest state: stitch_* arrays differ in length")
+        return cls(int(f.get("generation", 0)), offs, pts, bindings=dict(f.get("bindings") or {}), **per_yarn, **st)
+
+    def yarn_digests(self) -> list[str]:
+        """Identity of each yarn's rest geometry: equal digests = the yarn still corresponds."""
+        return [hashlib.sha1(self.points[a:b].tobytes()).hexdigest()
+                for a, b in zip(self.point_offsets[:-1], self.point_offsets[1:])]
+
+    def select(self, selector) -> np.ndarray:
+        """Global control point indices named by a selector:
+        'top_row' / 'bottom_row' (every control point of the stitches of the last / first row),
+        {'rows': [r, ...]} (negative counts from the top), {'points': [i, ...]}, 'all'."""
+        if selector == "all":
+            return np.arange(self.points.shape[0])
+        if isinstance(selector, dict) and set(selector) == {"points"}:
+            return np.unique(np.asarray(selector["points"], dtype=np.int64))
+        if self.stitch_row.size == 0:
+            raise ModelError(f"selector {selector!r} needs stitches in the rest state")
+        top, bottom = int(self.stitch_row.max()), int(self.stitch_row.min())
+        if selector == "top_row":
+            rows = [top]
+        elif selector == "bottom_row":
+            rows = [bottom]
+        elif isinstance(selector, dict) and set(selector) == {"rows"}:
+            rows = [int(r) if int(r) >= 0 else top + 1 + int(r) for r in selector["rows"]]
+        else:
+            raise ModelError(f"unknown selector {selector!r} (top_row, bottom_row, all, {{rows: [...]}}, "
+                             f"{{points: [...]}})")
+        k = np.isin(self.stitch_row, rows)
+        if not k.any():
+            raise ModelError(f"selector {selector!r}: no stitch in rows {rows}")
+        base = self.point_offsets[self.stitch_yarn[k]]
+        a, b = base + self.stitch_segment_begin[k], base + self.stitch_segment_end[k] + 3
+        return np.unique(np.concatenate([np.arange(s, e) for s, e in zip(a, b)]))
+
+
+def build_model(rest: RestInput, scene: Scene) -> tuple[Model, dict]:
+    """Model of exactly the scene's effects on this rest state; errors name the scene key."""
+    yarns = [Yarn(rest.points[a:b], tension=float(t), radius=float(r), linear_density=float(ld))
+             for a, b, t, r, ld in zip(rest.point_offsets[:-1], rest.point_offsets[1:], rest.tension,
+                                       rest.radius, rest.linear_density)]
+    try:
+        material = Material(**scene.material)
+    except TypeError as exc:
+        raise SceneError(f"bad material key: {exc}", source=scene.source, key="material") from None
+    except KnitSimError as exc:
+        raise SceneError(str(exc), source=scene.source, key="material") from None
+    specs = []
+    for i, e in enumerate(scene.effects):
+        params = dict(e.params)
+        if e.name in _FROM_BINDINGS:
+            arrays = {k: rest.bindings.get(k) for k in _FROM_BINDINGS[e.name]}
+            missing = [k for k, v in arrays.items() if v is None or len(v) == 0]
+            if e.name == "bindings" and missing:
+                raise SceneError(f"the rest state has no binding constraints ({', '.join(missing)} empty)",
+                                 source=scene.source, key=f"effects[{i}].bindings")
+            if e.name == "orientation_springs":
+                if missing:
+                    raise SceneError("the rest state has no orientation springs", source=scene.source,
+                                     key=f"effects[{i}].orientation_springs")
+                scale = float(params.pop("stiffness_scale", 1.0))
+                arrays["spring_stiffness"] = np.asarray(arrays["spring_stiffness"], float) * scale
+            params.update(arrays)
+        if e.name in _SELECTS:
+            select = params.pop("select", None)
+            if select is not None:
+                params["points"] = rest.select(select)
+        specs.append({"name": e.name, **params})
+    integ = dict(scene.integrator)
+    unknown = set(integ) - _INTEGRATOR_KEYS
+    if unknown:
+        raise SceneError(f"unknown key(s) {sorted(unknown)} (allowed: {sorted(_INTEGRATOR_KEYS)})",
+                         source=scene.source, key="integrator")
+    name = integ.pop("name", "implicit_euler")
+    dt = float(integ.pop("dt", 1e-2))
+    if not (np.isfinite(dt) and dt > 0):
+        raise SceneError(f"dt must be > 0 s, got {dt!r}", source=scene.source, key="integrator.dt")
+    if name not in INTEGRATORS:
+        raise SceneError(f"unknown integrator {name!r} ({', '.join(INTEGRATORS)})", source=scene.source,
+                         key="integrator.name")
+    try:
+        model = Model(yarns, material, specs, integrator=name, options=IntegratorOptions(**integ))
+    except KnitSimError as exc:
+        raise SceneError(str(exc), source=scene.source, key="effects") from None
+    return model, {"dt": dt}
+
+
+class SimRunner:
+    """Holds the current model and simulator; never replaces a good state with a failed one."""
+
+    def __init__(self, scene: Scene):
+        self.scene = scene
+        self.real_time_factor = scene.real_time_factor
+        self.model: Model | None = None
+        self.sim: Simulator | None = None
+        self.rest: RestInput | None = None
+        self.paused = False
+        self.failed: str = ""
+        self._digests: list[str] = []
+        self._window = {"sim": 0.0, "wall": 0.0, "steps": 0, "timers": {}}
+
+    # -- model lifecycle ---------------------------------------------------------------------------------------
+    def load_rest(self, fields: dict) -> int:
+        """Build a model for a new rest state; returns how many yarns kept their state. On error the previous
+        model and state stay (the exception propagates)."""
+        rest = RestInput.from_fields(fields)
+        model, meta = build_model(rest, self.scene)
+        state = model.initial_state()
+        carried = 0
+        if self.sim is not None:
+            old = {d: i for i, d in enumerate(self._digests)}
+            q, v = state.q.copy(), state.v.copy()
+            oo, no = self.rest.point_offsets, rest.point_offsets
+            for j, d in enumerate(rest.yarn_digests()):
+                i = old.get(d)
+                if i is not None:
+                    q[no[j]:no[j + 1]] = self.sim.state.q[oo[i]:oo[i + 1]]
+                    v[no[j]:no[j + 1]] = self.sim.state.v[oo[i]:oo[i + 1]]
+                    carried += 1
+            if carried:
+                # Carried yarns meet fresh ones: project onto the new constraints so the state is admissible.
+                from .integrators import project
+                q = project(model, q, model.constraint_target(self.sim.state.t))
+                state = State(q, v, self.sim.state.t)
+            else:
+                state = State(state.q, state.v, self.sim.state.t)
+        self.model, self.rest, self._digests = model, rest, rest.yarn_digests()
+        self.sim = Simulator(model, state, dt=meta["dt"])
+        self.failed = ""
+        self._reset_window()
+        return carried
+
+    def reset(self):
+        if self.model is not None:
+            self.sim = Simulator(self.model, self.model.initial_state(), dt=self.sim.dt)
+            self.failed = ""
+            self._reset_window()
+
+    @property
+    def ready(self) -> bool:
+        return self.sim is not None
+
+    @property
+    def done(self) -> bool:
+        return self.ready and self.scene.duration > 0 and self.sim.state.t >= self.scene.duration - 1e-12
+
+    # -- stepping ------------------------------------------------------------------------------------------------
+    def advance(self, sim_seconds: float) -> State:
+        """Advance by sim_seconds (clipped at the scene's duration). SimulationError leaves the last good state
+        in place and marks the runner failed (paused) until reset or a new rest state."""
+        if not self.ready or self.failed:
+            return self.sim.state if self.ready else None
+        if self.scene.duration > 0:
+            sim_seconds = min(sim_seconds, self.scene.duration - self.sim.state.t)
+        if sim_seconds <= 0:
+            return self.sim.state
+        t0, steps0 = time.perf_counter(), self.sim.steps
+        try:
+            self.sim.advance(sim_seconds)
+        except SimulationError as exc:
+            self.sim.state = exc.state if exc.state is not None else self.sim.state
+            self.failed = str(exc)
+            raise
+        finally:
+            w = self._window
+            w["wall"] += time.perf_counter() - t0
+            w["steps"] += self.sim.steps - steps0
+        self._window["sim"] += sim_seconds
+        return self.sim.state
+
+    def step_n(self, n: int) -> State:
+        for _ in range(int(n)):
+            self.advance(self.sim.dt)
+        return self.sim.state
+
+    # -- diagnostics ---------------------------------------------------------------------------------------------
+    def _reset_window(self):
+        self._window = {"sim": 0.0, "wall": 0.0, "steps": 0,
+                        "timers": dict(self.model.timers) if self.model else {}}
+
+    def diagnostics(self) -> dict:
+        """Fields of SimDiagnostics over the window since the last call (then the window restarts)."""
+        m, s, w = self.model, self.sim, self._window
+        names = [e.name for e in m.effects + m.constraints]
+        steps = max(w["steps"], 1)
+        timers = {n: (m.timers.get(n, 0.0) - w["timers"].get(n, 0.0)) / steps for n in
+                  names + ["linear_solve", "factorization"]}
+        pot = m.potential_energies(s.state.q, s.state.t)
+        out = {
+            "sim_time": s.state.t, "dt": s.h, "integrator": m.integrator, "steps": s.steps,
+            "rejected_steps": s.rejections, "constraint_residual": m.constraint_residual(s.state.q, s.state.t),
+            "kinetic_energy": m.kinetic_energy(s.state.v),
+            "effect_names": names + ["linear_solve", "factorization"],
+            "effect_energy": [pot.get(n, 0.0) for n in names] + [0.0, 0.0],
+            "effect_time": [timers[n] for n in names + ["linear_solve", "factorization"]],
+            "step_wall_time": w["wall"] / steps,
+            "real_time_factor": w["sim"] / w["wall"] if w["wall"] > 0 else 0.0,
+            "paused": bool(self.paused or self.failed or self.done),
+        }
+        self._reset_window()
+        return out
+
+    def yarn_fields(self) -> dict:
+        """YarnArray fields of the current state."""
+        r, s = self.rest, self.sim.state
+        return {"point_offsets": r.point_offsets, "points": s.q, "velocities": s.v, "tension": r.tension,
+                "radius": r.radius, "linear_density": r.linear_density}

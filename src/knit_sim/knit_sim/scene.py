@@ -1,0 +1,183 @@
+"""Scene files: what to knit, what it is made of, which effects to simulate, how to integrate and run.
+
+A scene is YAML with these top-level keys (all SI units; anything else is an error naming the key):
+
+    name: hanging_swatch            # optional, defaults to the file stem
+    description: free text          # optional
+    pattern:                        # exactly one of:
+      tying: jersey20               #   a named tying shipped with knit_topology
+      file: my_pattern.knit         #   a pattern file (alphabet .knit or knitout .k), relative to the scene file
+    geometry: {...}                 # knit_geometry.GeometryParams fields (e.g. yarn_radius: 2.5e-4  # m)
+    material: {...}                 # knit_sim material fields (e.g. youngs_modulus: 1.0e7  # Pa)
+    effects:                        # ONLY these are built; a name alone or a name with parameters
+      - gravity
+      - stretching
+      - pins: {select: top_row}
+    integrator: {name: implicit_euler, dt: 1.0e-3, ...}   # s
+    run:
+      duration: 10.0                # s of simulated time; 0 = until stopped
+      output_rate: 30.0             # Hz of published yarn states
+      real_time_factor: 1.0         # sim seconds per wall second; 0 = as fast as possible
+
+Validation here is structural (keys, types, ranges of `run`, effect and integrator names against the registries
+passed in); each module validates its own parameters when the model is built and its errors are re-raised naming
+the scene key.
+"""
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass, field
+from importlib import resources
+
+import yaml
+
+DEFAULT_SCENE = "hanging_swatch"
+_TOP = {"name", "description", "pattern", "geometry", "material", "effects", "integrator", "run"}
+_RUN = {"duration": 10.0, "output_rate": 30.0, "real_time_factor": 1.0}
+MAX_SCENE_BYTES = 256 * 1024
+
+
+class SceneError(ValueError):
+    """A scene that cannot be used; the message names the file, the key and the bad value."""
+
+    def __init__(self, message: str, *, source: str = "", key: str = ""):
+        self.source, self.key = source, key
+        where = ":".join(p for p in (source, key) if p)
+        super().__init__(f"{where}: {message}" if where else message)
+        self.code = "bad_scene"
+
+
+@dataclass(frozen=True)
+class EffectSpec:
+    name: str
+    params: dict = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class Scene:
+    name: str
+    source: str                       # file path or "<builtin:name>"
+    pattern: dict                     # {"tying": name} or {"file": absolute path}
+    geometry: dict
+    material: dict
+    effects: tuple[EffectSpec, ...]
+    integrator: dict
+    duration: float                   # s, 0 = unbounded
+    output_rate: float                # Hz
+    real_time_factor: float           # 0 = as fast as possible
+    description: str = ""
+
+    def effect(self, name: str) -> EffectSpec | None:
+        return next((e for e in self.effects if e.name == name), None)
+
+
+def builtin_scenes() -> list[str]:
+    root = resources.files("knit_sim") / "scenes"
+    return sorted(p.name[:-5] for p in root.iterdir() if p.name.endswith(".yaml"))
+
+
+def builtin_path(name: str) -> str:
+    return str(resources.files("knit_sim") / "scenes" / f"{name}.yaml")
+
+
+def load_scene(name_or_path: str | None = None, *, effect_names=None, integrator_names=None) -> Scene:
+    """Load a scene by file path or built-in name (None = the embedded default)."""
+    ref = name_or_path or DEFAULT_SCENE
+    if os.path.sep in ref or ref.endswith((".yaml", ".yml")) or os.path.exists(ref):
+        path = os.path.abspath(ref)
+        if not os.path.isfile(path):
+            raise SceneError("no such scene file", source=ref)
+    else:
+        if ref not in builtin_scenes():
+            raise SceneError(f"unknown scene '{ref}' (built-in: {', '.join(builtin_scenes())})", source=ref)
+        path = builtin_path(ref)
+    if os.path.getsize(path) > MAX_SCENE_BYTES:
+        raise SceneError(f"file over {MAX_SCENE_BYTES} bytes", source=path)
+    with open(path, "rb") as f:
+        raw = f.read()
+    return parse_scene(raw, source=path, effect_names=effect_names, integrator_names=integrator_names)
+
+
+def parse_scene(raw: str | bytes, *, source: str = "<text>", effect_names=None, integrator_names=None) -> Scene:
+    try:
+        text = raw.decode("utf-8") if isinstance(raw, bytes) else raw
+        doc = yaml.safe_load(text)
+    except UnicodeDecodeError as exc:
+        raise SceneError(f"not UTF-8 (byte {exc.start})", source=source) from None
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f"line {mark.line + 1} column {mark.column + 1}: " if mark else ""
+        raise SceneError(f"{where}invalid YAML: {getattr(exc, 'problem', exc)}", source=source) from None
+    if not isinstance(doc, dict):
+        raise SceneError("a scene is a YAML mapping", source=source)
+    unknown = sorted(set(map(str, doc)) - _TOP)
+    if unknown:
+        raise SceneError(f"unknown key(s) {unknown} (allowed: {sorted(_TOP)})", source=source, key=unknown[0])
+
+    def mapping(key):
+        v = doc.get(key) or {}
+        if not isinstance(v, dict):
+            raise SceneError(f"must be a mapping, got {type(v).__name__}", source=source, key=key)
+        return dict(v)
+
+    pattern = mapping("pattern") or {"tying": "jersey20"}
+    if set(pattern) - {"tying", "file"} or len(pattern) != 1:
+        raise SceneError("give exactly one of 'tying' or 'file'", source=source, key="pattern")
+    if "file" in pattern:
+        base = os.path.dirname(source) if os.path.isfile(source) else os.getcwd()
+        pattern["file"] = os.path.normpath(os.path.join(base, str(pattern["file"])))
+
+    effects = []
+    raw_effects = doc.get("effects") or []
+    if not isinstance(raw_effects, list):
+        raise SceneError("must be a list of effect names or {name: {params}}", source=source, key="effects")
+    for i, item in enumerate(raw_effects):
+        key = f"effects[{i}]"
+        if isinstance(item, str):
+            name, params = item, {}
+        elif isinstance(item, dict) and len(item) == 1:
+            name, params = next(iter(item.items()))
+            params = params or {}
+            if not isinstance(params, dict):
+                raise SceneError(f"parameters of '{name}' must be a mapping", source=source, key=key)
+        else:
+            raise SceneError(f"expected a name or {{name: {{params}}}}, got {item!r}", source=source, key=key)
+        if effect_names is not None and name not in effect_names:
+            raise SceneError(f"unknown effect '{name}' (known: {', '.join(sorted(effect_names))})",
+                             source=source, key=key)
+        if any(e.name == name for e in effects):
+            raise SceneError(f"effect '{name}' listed twice", source=source, key=key)
+        effects.append(EffectSpec(str(name), dict(params)))
+
+    integrator = mapping("integrator")
+    if integrator_names is not None and integrator.get("name") is not None \
+            and integrator["name"] not in integrator_names:
+        raise SceneError(f"unknown integrator '{integrator['name']}' (known: {', '.join(sorted(integrator_names))})",
+                         source=source, key="integrator.name")
+
+    run = {**_RUN, **mapping("run")}
+    for k in set(run) - set(_RUN):
+        raise SceneError(f"unknown key (allowed: {sorted(_RUN)})", source=source, key=f"run.{k}")
+    for k, v in run.items():
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0:
+            raise SceneError(f"must be a finite number >= 0, got {v!r}", source=source, key=f"run.{k}")
+    if run["output_rate"] <= 0:
+        raise SceneError("must be > 0 Hz", source=source, key="run.output_rate")
+
+    name = str(doc.get("name") or os.path.splitext(os.path.basename(source))[0])
+    return Scene(name=name, source=source, pattern=pattern, geometry=mapping("geometry"),
+                 material=mapping("material"), effects=tuple(effects), integrator=integrator,
+                 duration=float(run["duration"]), output_rate=float(run["output_rate"]),
+                 real_time_factor=float(run["real_time_factor"]), description=str(doc.get("description") or ""))
+
+
+def node_parameters(scene: Scene) -> dict:
+    """ROS 2 parameter-file content that makes the graph's nodes run this scene."""
+    pattern = {"pattern_file": scene.pattern["file"]} if "file" in scene.pattern else \
+        {"tying": scene.pattern["tying"], "pattern_file": ""}
+    return {
+        "pattern": {"ros__parameters": pattern},
+        "rest_state": {"ros__parameters": dict(scene.geometry)},
+        "sim": {"ros__parameters": {"scene": scene.source}},
+    }

@@ -1,0 +1,26 @@
+# Stretch test of a 2x2 rib: bottom row clamped, top row pulled up at constant speed (force-extension).
+name: rib_stretch
+description: 2x2 rib, bottom row pinned, top row pulled along +y at 5 mm/s.
+pattern:
+  tying: rib2x2
+geometry:
+  yarn_mode: continuous
+material:
+  EA: 20.0                      # N
+  EI: 5.0e-8                    # N m^2
+effects:
+  - stretching
+  - bending
+  - damping: {relaxation_time: 1.0e-3}
+  - air_drag: {rate: 5.0}
+  - bindings
+  - orientation_springs
+  - pins: {select: bottom_row}
+  - prescribed_motion: {select: top_row, velocity: [0.0, 5.0e-3, 0.0]}   # m/s
+integrator:
+  name: implicit_euler
+  dt: 0.01
+run:
+  duration: 2.0
+  output_rate: 30.0
+  real_time_factor: 1.0
