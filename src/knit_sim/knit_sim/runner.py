@@ -160,6 +160,24 @@ def build_model(rest: RestInput, scene: Scene) -> tuple[Model, dict]:
     return model, {"dt": dt}
 
 
+def _admissible(model: Model, q: np.ndarray, free: np.ndarray, t: float) -> np.ndarray:
+    """Smallest change of the free control points that satisfies G q = c(t); all points if that is not enough."""
+    from scipy.sparse.linalg import lsqr
+    from .integrators import project
+
+    if not model.n_constraints:
+        return q
+    c = model.constraint_target(t)
+    r = c - model.G @ q
+    Gf = model.G[:, np.flatnonzero(free)]
+    q = q.copy()
+    for axis in range(3):
+        q[free, axis] += lsqr(Gf, r[:, axis], atol=1e-14, btol=1e-14, iter_lim=10 * Gf.shape[1])[0]
+    if model.constraint_residual(q, t) > 1e-10:
+        q = project(model, q, c)
+    return q
+
+
 class SimRunner:
     """Holds the current model and simulator; never replaces a good state with a failed one."""
 
@@ -193,9 +211,12 @@ class SimRunner:
                     v[no[j]:no[j + 1]] = self.sim.state.v[oo[i]:oo[i + 1]]
                     carried += 1
             if carried:
-                # Carried yarns meet fresh ones: project onto the new constraints so the state is admissible.
-                from .integrators import project
-                q = project(model, q, model.constraint_target(self.sim.state.t))
+                # Carried yarns meet fresh ones at rest: make the state admissible by moving only the fresh yarns.
+                free = np.ones(model.n_points, bool)
+                for j, d in enumerate(rest.yarn_digests()):
+                    if d in old:
+                        free[no[j]:no[j + 1]] = False
+                q = _admissible(model, q, free, self.sim.state.t)
                 state = State(q, v, self.sim.state.t)
             else:
                 state = State(state.q, state.v, self.sim.state.t)

@@ -1,0 +1,108 @@
+"""Scene runner: scene validation, only the named effects are built and called, state carry-over on edits."""
+import numpy as np
+import pytest
+
+import knit_geometry as kg
+import knit_topology as kt
+from knit_sim import effects as fx
+from knit_sim.runner import RestInput, SimRunner, build_model
+from knit_sim.scene import SceneError, builtin_scenes, load_scene, node_parameters, parse_scene
+
+TINY = """
+pattern: {tying: jersey}
+material: {EA: 20.0, EI: 5.0e-8}
+effects:
+  - gravity: {g: [0.0, -9.81, 0.0]}
+  - stretching
+  - bindings
+  - pins: {select: top_row}
+integrator: {name: implicit_euler, dt: 0.01}
+run: {duration: 0.05, output_rate: 20, real_time_factor: 0}
+"""
+
+
+def fields(text, **geometry):
+    return kg.to_fields(kg.build_rest_state(kt.parse(text), kg.GeometryParams(**geometry)))
+
+
+def test_builtin_scenes_load_and_name_only_known_effects():
+    assert {"hanging_swatch", "rib_stretch", "drape_jersey", "drape_rib1x1", "cable_swatch"} <= set(builtin_scenes())
+    for name in builtin_scenes():
+        s = load_scene(name, effect_names=fx.EFFECTS)
+        assert s.effects and s.output_rate > 0
+        assert node_parameters(s)["sim"]["ros__parameters"]["scene"] == s.source
+    assert load_scene(None).name == "hanging_swatch"  # the embedded default
+
+
+@pytest.mark.parametrize("text, key", [
+    ("pattern: {tying: jersey}\ncolour: red\n", "colour"),
+    ("effects: [gravity, warp_drive]\n", "effects[1]"),
+    ("effects: [gravity, gravity]\n", "effects[1]"),
+    ("run: {output_rate: 0}\n", "run.output_rate"),
+    ("run: {duration: .nan}\n", "run.duration"),
+    ("run: {speed: 2}\n", "run.speed"),
+    ("pattern: {tying: jersey, file: x.knit}\n", "pattern"),
+    ("integrator: {name: rk99}\n", "integrator.name"),
+    ("effects: {gravity: 1}\n", "effects"),
+    ("pattern: [\n", "line 2"),
+])
+def test_scene_errors_name_the_key(text, key):
+    with pytest.raises(SceneError) as err:
+        parse_scene(text, source="s.yaml", effect_names=fx.EFFECTS, integrator_names=("implicit_euler",))
+    assert key in str(err.value) and "s.yaml" in str(err.value)
+
+
+def test_non_physical_material_and_bad_selector_are_scene_errors():
+    rest = RestInput.from_fields(fields("ggg\nggg\n"))
+    with pytest.raises(SceneError, match="material.*EA"):
+        build_model(rest, parse_scene(TINY.replace("EA: 20.0", "EA: -1")))
+    with pytest.raises(Exception, match="selector"):
+        build_model(rest, parse_scene(TINY.replace("top_row", "left_edge")))
+
+
+def test_an_effect_left_out_is_never_built_nor_called(monkeypatch):
+    calls = {}
+    for name, cls in fx.EFFECTS.items():
+        for method in ("__init__", "evaluate", "hessian", "energy", "target"):
+            if method in vars(cls):
+                orig = vars(cls)[method]
+
+                def counted(self, *a, _orig=orig, _key=(name, method), **k):
+                    calls[_key] = calls.get(_key, 0) + 1
+                    return _orig(self, *a, **k)
+                monkeypatch.setattr(cls, method, counted)
+    runner = SimRunner(parse_scene(TINY))
+    runner.load_rest(fields("gggg\ngggg\ngggg\n"))
+    runner.advance(0.05)
+    used = {n for n, _ in calls}
+    assert used == {"gravity", "stretching", "bindings", "pins"}
+    assert calls[("stretching", "evaluate")] > 0
+    names = [e.name for e in runner.model.effects + runner.model.constraints]
+    assert sorted(names) == ["bindings", "gravity", "pins", "stretching"]
+    d = runner.diagnostics()
+    assert d["effect_names"][:4] == ["gravity", "stretching", "bindings", "pins"]
+    assert d["effect_time"][1] > 0 and d["steps"] >= 5  # adaptive steps may be smaller than dt
+
+
+def test_edit_keeps_the_state_of_yarns_that_still_correspond():
+    scene = parse_scene(TINY.replace("top_row", "bottom_row").replace("duration: 0.05", "duration: 0"))
+    runner = SimRunner(scene)
+    runner.load_rest(fields("gggg\ngggg\ngggg\n", yarn_mode="per_row"))
+    runner.advance(0.1)
+    before = runner.sim.state.q.copy()
+    moved = np.abs(before - runner.model.disc.rest_q).max()
+    assert moved > 1e-6
+    # Add a row on top: the three old row-yarns are unchanged in the rest state and keep their state.
+    carried = runner.load_rest(fields("gggg\ngggg\ngggg\ngggg\n", yarn_mode="per_row"))
+    assert carried == 3 and runner.sim.state.t == pytest.approx(0.1)
+    n_old = before.shape[0]
+    kept = runner.sim.state.q[:n_old]
+    assert np.abs(kept - before).max() < 0.2 * moved  # only the projection onto the new bindings moves them
+    assert runner.model.constraint_residual(runner.sim.state.q, runner.sim.state.t) < 1e-9
+
+
+def test_rest_input_rejects_mismatches():
+    f = fields("gg\ngg\n")
+    f["yarns"]["points"] = f["yarns"]["points"][:-1]
+    with pytest.raises(ValueError, match="points"):
+        RestInput.from_fields(f)
