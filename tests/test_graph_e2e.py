@@ -1,0 +1,61 @@
+"""The card's graph end to end: `knit up SCENE` starts pattern, rest-state and sim nodes as separate processes;
+editing the pattern file while they run yields yarn states of the new pattern, with finite energies."""
+import signal
+
+import numpy as np
+
+from knit_interfaces.msg import SimDiagnostics, YarnState
+from knit_ros.qos import SIM_DIAGNOSTICS, STREAM, YARN_STATE
+from knit_ros.testing import Probe
+
+SCENE = """
+name: e2e
+pattern: {{file: {pattern}}}
+geometry: {{yarn_mode: continuous}}
+material: {{EA: 20.0, EI: 5.0e-8}}
+effects:
+  - gravity: {{g: [0.0, -9.81, 0.0]}}
+  - stretching
+  - bending
+  - damping: {{relaxation_time: 1.0e-3}}
+  - bindings
+  - pins: {{select: top_row}}
+integrator: {{name: implicit_euler, dt: 0.01}}
+run: {{duration: 0, output_rate: 20.0, real_time_factor: 0}}
+"""
+
+
+def test_edit_pattern_while_the_graph_runs(tmp_path, knit_up):
+    pattern = tmp_path / "swatch.knit"
+    pattern.write_text("gggg\n" * 4)
+    scene = tmp_path / "e2e.yaml"
+    scene.write_text(SCENE.format(pattern=pattern.name))
+    graph = knit_up(str(scene), "--only", "pattern,rest_state,sim")
+    probe = Probe()
+    try:
+        probe.subscribe(YarnState, YARN_STATE, STREAM)
+        probe.subscribe(SimDiagnostics, SIM_DIAGNOSTICS, STREAM)
+        first = probe.wait_for(lambda: probe.messages(YARN_STATE), 90, "first yarn state")[-1]
+        n_first = len(first.yarns.points) // 3
+        gen = first.rest_generation
+
+        tmp = pattern.with_suffix(".tmp")
+        tmp.write_text("ggggg\n" * 6)
+        tmp.replace(pattern)
+        new = probe.wait_for(lambda: [m for m in probe.messages(YARN_STATE) if m.rest_generation > gen], 60,
+                             "yarn states of the edited pattern")
+        n_new = len(new[-1].yarns.points) // 3
+        assert n_new > n_first  # 5 x 6 stitches instead of 4 x 4
+        probe.wait_for(lambda: len([m for m in probe.messages(YARN_STATE) if m.rest_generation > gen]) >= 3, 60,
+                       "the new fabric simulating")
+        for m in probe.messages(YARN_STATE):
+            assert np.isfinite(np.frombuffer(m.yarns.points, np.float64)).all()
+        diags = probe.messages(SIM_DIAGNOSTICS)
+        assert diags and all(np.isfinite(d.effect_energy).all() and np.isfinite(d.kinetic_energy) for d in diags)
+        assert graph.proc.poll() is None, "\n".join(graph.seen)
+    finally:
+        probe.close()
+    graph.proc.send_signal(signal.SIGINT)
+    rc, out = graph.finish()
+    assert rc == 0, out
+    assert "[sim]" in out and "[pattern]" in out and "[rest_state]" in out
