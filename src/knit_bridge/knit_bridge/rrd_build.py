@@ -5,7 +5,7 @@ names; array fields may be array.array, numpy arrays or lists). All geometry is 
 (numpy + a prebuilt Arrow ListArray for the ragged line strips).
 
 Entities
-    /world                      static ViewCoordinates (right-handed, Z up), metres
+    /world                      static ViewCoordinates (right-handed, Y up: wales run up +y), metres
     /world/yarns                LineStrips3D; colour per yarn, or per spline segment by strain
     /world/contacts             Points3D, binding contact points evaluated on the current state
     /world/rest/bonding_points  Points3D, RestState.bonding_points (front/back bed colours)
@@ -173,10 +173,19 @@ def strip_array(flat: np.ndarray, offsets: np.ndarray) -> pa.ListArray:
     return pa.ListArray.from_arrays(pa.array(np.asarray(offsets, np.int32)), pts, type=STRIP_TYPE)
 
 
-def blueprint() -> rrb.Blueprint:
+def blueprint(bbox=None) -> rrb.Blueprint:
+    """Default layout; with the fabric's bounding box ((3,) min, (3,) max, m) the camera faces its front."""
+    eye = None
+    if bbox is not None:
+        lo, hi = (np.asarray(b, float) for b in bbox)
+        c, size = 0.5 * (lo + hi), float(np.max(hi - lo))
+        # In front of the face (+z), a little below and to the side, wales (+y) up.
+        eye = rrb.EyeControls3D(position=c + np.array([0.25, -0.35, 1.5]) * size, look_target=c,
+                                eye_up=[0.0, 1.0, 0.0])
     return rrb.Blueprint(
         rrb.Horizontal(
-            rrb.Spatial3DView(name='yarns', origin='/world', contents=['+ /world/**', '- /world/rest/yarns']),
+            rrb.Spatial3DView(name='yarns', origin='/world', contents=['+ /world/**', '- /world/rest/yarns'],
+                              eye_controls=eye),
             rrb.Vertical(
                 rrb.TimeSeriesView(name='energy (J)', origin='/stats/energy'),
                 rrb.TimeSeriesView(name='constraint residual (m)', origin='/stats/residual'),
@@ -185,7 +194,7 @@ def blueprint() -> rrb.Blueprint:
                 row_shares=[3, 2, 2, 2]),
             column_shares=[3, 2]),
         rrb.TimePanel(timeline='sim_time'),
-        collapse_panels=False)
+        collapse_panels=True)
 
 
 # ---------------------------------------------------------------- the logger
@@ -219,7 +228,7 @@ class SceneLogger:
 
     def _static(self):
         if not self._static_done:
-            self.rec.log('/world', rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+            self.rec.log('/world', rr.ViewCoordinates.RIGHT_HAND_Y_UP, static=True)
             self._static_done = True
 
     def log(self, topic: str, msg) -> None:
@@ -281,6 +290,10 @@ class SceneLogger:
             if not np.all(np.isfinite(u)):
                 raise InputError(f'{where}: non-finite binding contact parameter u')
             contacts = (yarn, segj, np.clip(u, 0.0, 1.0))
+        if self.rest is None:  # first fabric: aim the default camera at it
+            pts = _np(msg.yarns.points, np.float64).reshape(-1, 3)
+            self.rec.send_blueprint(blueprint((pts.min(axis=0), pts.max(axis=0))), make_active=False,
+                                    make_default=True)
         self.rest = (int(msg.generation), geo, segment_lengths(seg))
         self.rest_contacts = contacts
         self._stamp()

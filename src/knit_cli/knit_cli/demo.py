@@ -64,7 +64,9 @@ def _screenshot(rrd: str, png: str) -> bool:
     if not (shutil.which("xvfb-run") and os.path.exists(rerun)):
         return False
     try:
-        subprocess.run(["xvfb-run", "-a", rerun, rrd, "--screenshot-to", png, "--window-size", "1280x800",
+        # The virtual screen is larger than the window so that Xvfb's pointer (at the screen centre) sits at
+        # the window's corner instead of raising a hover tooltip over the fabric.
+        subprocess.run(["xvfb-run", "-a", "-s", "-screen 0 2600x1700x24", rerun, rrd, "--screenshot-to", png, "--window-size", "1280x800",
                         "--bind", "127.0.0.1", "--port", "auto"],
                        check=True, timeout=120, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     except (subprocess.SubprocessError, OSError):

@@ -264,6 +264,18 @@ class SimRunner:
         self._window["sim"] += sim_seconds
         return self.sim.state
 
+    def advance_paced(self, sim_seconds: float) -> State:
+        """Advance by whole nominal steps only, carrying the remainder to the next call: a constant step keeps
+        the implicit integrators' factorized Jacobian valid (a short last step would refactorize every call)."""
+        if not self.ready or self.failed:
+            return self.sim.state if self.ready else None
+        self._debt = getattr(self, "_debt", 0.0) + sim_seconds
+        n = int(self._debt / self.sim.dt + 1e-9)
+        if n:
+            self._debt -= n * self.sim.dt
+            self.advance(n * self.sim.dt)
+        return self.sim.state
+
     def step_n(self, n: int) -> State:
         for _ in range(int(n)):
             self.advance(self.sim.dt)

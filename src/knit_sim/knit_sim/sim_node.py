@@ -96,7 +96,7 @@ class SimNode(Node):
             return
         try:
             if r.real_time_factor > 0:
-                r.advance(r.real_time_factor * self.period)
+                r.advance_paced(r.real_time_factor * self.period)
             else:  # as fast as possible: keep stepping for one output period of wall time
                 t_end = time.perf_counter() + self.period
                 while time.perf_counter() < t_end and not r.done:

@@ -19,7 +19,9 @@ effects:
   - pins: {select: top_row}
 integrator:
   name: implicit_euler
-  dt: 0.01
+  dt: 0.01                      # s
+  newton_tol: 1.0e-6            # m, max Newton increment accepted as converged
+  max_newton: 8
 run:
   duration: 10.0
   output_rate: 30.0

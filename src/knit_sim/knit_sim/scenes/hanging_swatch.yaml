@@ -23,6 +23,8 @@ effects:
 integrator:
   name: implicit_euler
   dt: 0.01                      # s
+  newton_tol: 1.0e-6            # m, max Newton increment accepted as converged
+  max_newton: 8
 run:
   duration: 20.0                # s of simulated time
   output_rate: 30.0             # Hz
