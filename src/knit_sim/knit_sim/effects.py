@@ -363,19 +363,27 @@ class Gravity(Effect):
 
     name = "gravity"
 
-    def __init__(self, model, g=(0.0, 0.0, -9.81)):
+    def __init__(self, model, g=(0.0, 0.0, -9.81), ramp: float = 0.0):
         self.g = _check_array("g", g, float, 1, self.name)
         if self.g.shape != (3,):
             raise ModelError(f"gravity: g must be a 3-vector, got shape {self.g.shape}")
+        self.ramp = _nonneg(self.name, "ramp", ramp)   # s: switch on smoothly instead of a step load
         self.w = model.mass.row_sum                          # kg
         self.Fg = self.w[:, None] * self.g
 
+    def _scale(self, t):
+        if self.ramp == 0 or t >= self.ramp:
+            return 1.0
+        x = max(0.0, t / self.ramp)
+        return x * x * (3 - 2 * x)                     # smoothstep: no jerk at either end
+
     def energy(self, q, t=0.0):
-        return -float(np.sum(self.Fg * q))
+        return -self._scale(t) * float(np.sum(self.Fg * q))
 
     def evaluate(self, q, ctx, F):
-        F += self.Fg
-        return -float(np.sum(self.Fg * q))
+        s = self._scale(ctx.t)
+        F += s * self.Fg if s != 1.0 else self.Fg
+        return -s * float(np.sum(self.Fg * q))
 
 
 class AirDrag(Effect):

@@ -188,7 +188,14 @@ def _implicit_solve(model: Model, xhat, alpha, h_e, t_eval, c_target, info: Step
         # nearly stiffness-free directions (end control points, curvature-plane turns) that carry no energy.
         rms = np.sqrt(max(float(np.sum(dq * M.dot(dq))), 0.0) / mtot)
         info.increments.append(rms)
-        if rms < opt.newton_tol and info.newton_iterations > 0:
+        if rms < opt.newton_tol:
+            if info.newton_iterations > 0:
+                return x, parts
+            # already converged at the predictor: take the (sub-tolerance) step without a line search,
+            # whose Phi test would only see round-off
+            x = x + dq
+            _, _, (parts, _) = merit(x)
+            info.newton_iterations += 1
             return x, parts
         if slope >= 0:
             # not a descent direction for this Jacobian: refresh it at x once, else give up
@@ -326,6 +333,7 @@ class Simulator:
         self.energy_floor = m.mass.total * 9.81 * float(np.linalg.norm(bbox)) + 1e-300
         self._energy = model.total_energy(self.state) if check_energy else None
         self.last_info: Optional[StepInfo] = None
+        self.last_rejection = ""          # why the last rejected step failed (diagnostics)
 
     def advance(self, duration: float) -> State:
         t_end = self.state.t + float(duration)
@@ -339,6 +347,7 @@ class Simulator:
                     info.ok, info.reason = False, f"energy jump {self._energy:.3g} -> {e1:.3g} J"
             if not info.ok:
                 self.rejections += 1
+                self.last_rejection = f"t={self.state.t:.6g} s dt={h:.3g} s: {info.reason}"
                 self.h = 0.5 * h
                 if self.h < self.model.options.dt_min:
                     raise SimulationError(f"step failed at t={self.state.t:.6g} s down to dt={h:.3g} s: "

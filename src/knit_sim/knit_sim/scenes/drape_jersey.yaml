@@ -9,7 +9,7 @@ material:
   EA: 20.0                      # N
   EI: 5.0e-8                    # N m^2
 effects:
-  - gravity: {g: [0.0, -9.81, 0.0]}
+  - gravity: {g: [0.0, -9.81, 0.0], ramp: 0.1}   # m/s^2, switched on over 0.1 s
   - stretching
   - bending
   - damping: {relaxation_time: 1.0e-3}
@@ -19,9 +19,10 @@ effects:
   - pins: {select: top_row}
 integrator:
   name: implicit_euler
-  dt: 0.01                      # s
-  newton_tol: 1.0e-6            # m, max Newton increment accepted as converged
-  max_newton: 8
+  dt: 0.04                      # s
+  newton_tol: 1.0e-6            # m, mass-weighted RMS Newton increment accepted as converged
+  max_newton: 6
+  slow_ratio: 0.95              # refactor the Jacobian only when Newton nearly stalls (a factorization ~0.5 s)
 run:
   duration: 10.0
   output_rate: 30.0

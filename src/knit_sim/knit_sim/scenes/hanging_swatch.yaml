@@ -12,7 +12,7 @@ material:
   EA: 20.0                      # N, effective tensile stiffness of a spun wool yarn
   EI: 5.0e-8                    # N m^2, effective bending stiffness
 effects:
-  - gravity: {g: [0.0, -9.81, 0.0]}   # m/s^2; the fabric's wales run along +y
+  - gravity: {g: [0.0, -9.81, 0.0], ramp: 0.1}   # m/s^2, switched on over 0.1 s; wales run along +y
   - stretching
   - bending
   - damping: {relaxation_time: 1.0e-3}   # s (Kelvin-Voigt on the strain rate)
@@ -22,9 +22,10 @@ effects:
   - pins: {select: top_row}
 integrator:
   name: implicit_euler
-  dt: 0.01                      # s
-  newton_tol: 1.0e-6            # m, max Newton increment accepted as converged
-  max_newton: 8
+  dt: 0.04                      # s
+  newton_tol: 1.0e-6            # m, mass-weighted RMS Newton increment accepted as converged
+  max_newton: 6
+  slow_ratio: 0.95              # refactor the Jacobian only when Newton nearly stalls (a factorization ~0.5 s)
 run:
   duration: 20.0                # s of simulated time
   output_rate: 30.0             # Hz

@@ -19,9 +19,10 @@ effects:
   - prescribed_motion: {select: top_row, velocity: [0.0, 5.0e-3, 0.0]}   # m/s
 integrator:
   name: implicit_euler
-  dt: 0.01                      # s
-  newton_tol: 1.0e-6            # m, max Newton increment accepted as converged
-  max_newton: 8
+  dt: 0.04                      # s
+  newton_tol: 1.0e-6            # m, mass-weighted RMS Newton increment accepted as converged
+  max_newton: 6
+  slow_ratio: 0.95              # refactor the Jacobian only when Newton nearly stalls (a factorization ~0.5 s)
 run:
   duration: 2.0
   output_rate: 30.0

@@ -1,0 +1,66 @@
+"""Default scene (20x20 jersey, continuous yarn) on the real rest state: real-time factor and RMS position error.
+
+Usage: tools/run.sh python bench/bench_default_scene.py [--T 1.0] [--ref-dt 0.005] [--scene hanging_swatch]
+The error is measured against a run of the same scene with a small step (the baseline, in the same run):
+RMS over control points of |q - q_ref| at time T, as a percentage of the RMS displacement |q_ref - q_rest|.
+"""
+import argparse
+import time
+
+import numpy as np
+import yaml
+
+import knit_geometry as kg
+import knit_topology as kt
+from knit_sim.runner import SimRunner
+from knit_sim.scene import load_scene, parse_scene
+
+
+def run(scene_doc, dt, T, fields):
+    doc = yaml.safe_load(yaml.safe_dump(scene_doc))
+    if dt:
+        doc["integrator"]["dt"] = dt
+    runner = SimRunner(parse_scene(yaml.safe_dump(doc)))
+    t0 = time.perf_counter()
+    runner.load_rest(fields)
+    build = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    done = 0.0
+    while done < T - 1e-12:  # chunks as the sim node does, with progress
+        chunk = min(0.25, T - done)
+        runner.advance(chunk)
+        done += chunk
+        print(f"  dt={runner.sim.dt:g}: t={done:.2f} s ({time.perf_counter() - t0:.1f} s wall)", flush=True)
+    wall = time.perf_counter() - t0
+    m = runner.model
+    return runner.sim.state.q.copy(), m.disc.rest_q, build, wall, m.counters["factorizations"], m.timers
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--scene", default="hanging_swatch")
+    ap.add_argument("--T", type=float, default=1.0, help="simulated seconds")
+    ap.add_argument("--ref-dt", type=float, default=0.005)
+    args = ap.parse_args()
+    scene = load_scene(args.scene)
+    doc = yaml.safe_load(open(scene.source))
+    fields = kg.to_fields(kg.build_rest_state(kt.load_named(scene.pattern["tying"]),
+                                              kg.GeometryParams(**scene.geometry)))
+    print(f"scene {scene.name}: dt {scene.integrator.get('dt')} s, {args.T} s simulated")
+    q, rest, build, wall, nfact, timers = run(doc, None, args.T, fields)
+    print(f"reference dt {args.ref_dt} s:")
+    q_ref, _, _, wall_ref, _, _ = run(doc, args.ref_dt, args.T, fields)
+    disp = np.sqrt(np.mean(np.sum((q_ref - rest) ** 2, axis=1)))
+    err = np.sqrt(np.mean(np.sum((q - q_ref) ** 2, axis=1)))
+    fact = timers.get("factorization", 0.0)
+    print(f"\n{scene.name}: {q.shape[0]} control points, model build {build:.2f} s")
+    print(f"  scene dt {scene.integrator.get('dt')} s: {wall:.2f} s wall for {args.T} s -> real-time factor "
+          f"{args.T / wall:.2f} (steady state, without {nfact} factorizations = {fact:.2f} s: "
+          f"{args.T / max(wall - fact, 1e-9):.2f})")
+    print(f"  reference dt {args.ref_dt} s: {wall_ref:.2f} s wall -> scene is {wall_ref / wall:.1f} x faster")
+    print(f"  RMS position error {err * 1e6:.2f} um = {100 * err / disp:.2f} % of the RMS displacement "
+          f"({disp * 1e3:.3f} mm)")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,149 @@
+"""Effect registry, input validation and contact."""
+import numpy as np
+import pytest
+
+from knit_sim import EFFECTS, Material, MaterialError, Model, ModelError, StepContext, Yarn, step
+from knit_sim.material import Material as Mat
+
+
+def line(n=8, z=0.0, y=0.0, L=0.01):
+    x = np.linspace(0, L, n)
+    return np.stack([x, np.full(n, y), np.full(n, z)], 1)
+
+
+def test_registry_names():
+    assert set(EFFECTS) == {"gravity", "stretching", "bending", "damping", "air_drag", "bindings",
+                            "orientation_springs", "pins", "prescribed_motion", "load", "contact"}
+
+
+@pytest.mark.parametrize("kw,name", [({"young_modulus": -1.0}, "young_modulus"),
+                                     ({"young_modulus": float("nan")}, "young_modulus"),
+                                     ({"EA": 0.0, "EI": 1.0}, "EA"), ({"EA": 1.0, "EI": -1.0}, "EI")])
+def test_non_physical_material_names_the_parameter(kw, name):
+    with pytest.raises(MaterialError, match=name):
+        Mat(**kw)
+
+
+@pytest.mark.parametrize("kw,name", [({"radius": -1e-3}, "radius"), ({"linear_density": float("nan")},
+                                                                       "linear_density"),
+                                     ({"tension": 3.0}, "tension")])
+def test_non_physical_yarn_names_the_parameter(kw, name):
+    with pytest.raises(MaterialError, match=name):
+        Yarn(line(), **kw)
+
+
+def test_bad_shapes_and_specs_are_typed_errors():
+    with pytest.raises(ModelError, match="shape"):
+        Yarn(np.zeros((5, 2)))
+    bad = line(); bad[2, 1] = np.nan
+    with pytest.raises(ModelError, match="point 2"):
+        Yarn(bad)
+    y = Yarn(line(), 0.5, 1e-4, 1e-4)
+    with pytest.raises(ModelError, match="unknown effect"):
+        Model([y], Material(EA=1, EI=1e-6), ["gravityy"])
+    with pytest.raises(ModelError, match="out of range"):
+        Model([y], Material(EA=1, EI=1e-6), [{"name": "pins", "points": [99]}])
+    with pytest.raises(ModelError, match="does not hold at rest"):
+        Model([y], Material(EA=1, EI=1e-6), [{"name": "bindings", "row_offsets": [0, 2],
+                                              "point_index": [0, 1], "weight": [1.0, -1.0]}])
+    m = Model([y], Material(EA=1, EI=1e-6), ["gravity"])
+    s = m.initial_state()
+    with pytest.raises(ModelError, match="non-finite"):
+        step(m, type(s)(s.q * np.nan, s.v, 0.0), 1e-3)
+
+
+def test_an_effect_not_named_costs_nothing():
+    y = Yarn(line(), 0.5, 1e-4, 1e-4)
+    m = Model([y], Material(EA=1, EI=1e-6), ["gravity"])
+    assert [e.name for e in m.effects] == ["gravity"] and m.constraints == [] and m.n_constraints == 0
+
+
+def cross(n, x, y, z=0.0):
+    """A yarn along z (or along y at height z when z is given) crossing line() at x."""
+    t = np.linspace(-0.005, 0.005, n)
+    if z:
+        return np.stack([np.full(n, x), t, np.full(n, z)], 1)
+    return np.stack([np.full(n, x), np.full(n, y), t], 1)
+
+
+def contact_model(gap):
+    r = 2e-4
+    a = Yarn(line(12, z=0.0), 0.5, r, 1e-4)
+    b = Yarn(cross(12, 0.005, 2 * r + gap), 0.5, r, 1e-4)
+    return Model([a, b], Material(EA=10.0, EI=1e-6), [{"name": "contact", "stiffness": 1e3}]), r
+
+
+def test_contact_force_is_energy_gradient_and_repels():
+    m, r = contact_model(0.0)
+    q = m.disc.rest_q.copy()
+    q[12:, 1] -= 1e-4           # push yarn b into yarn a
+    ctx = StepContext.explicit(0.0, 0 * q)
+    E, F, _ = m.evaluate(q, ctx)
+    assert E > 0
+    assert F[12:, 1].sum() > 0 and F[:12, 1].sum() < 0      # pushes them apart
+    assert abs(F.sum(axis=0)).max() < 1e-12 * abs(F).max()  # action = reaction
+    dq = 1e-9 * np.random.default_rng(0).standard_normal(q.shape)
+    E2, _, _ = m.evaluate(q + dq, ctx)
+    assert E2 - E == pytest.approx(-np.sum(F * dq), rel=1e-3)
+
+
+def test_contact_prevents_interpenetration_when_falling():
+    r = 2e-4
+    a = Yarn(line(12, z=0.0), 0.5, r, 1e-4)
+    b = Yarn(cross(12, 0.005, 0.0, z=4 * r), 0.5, r, 1e-4)
+    m = Model([a, b], Material(EA=10.0, EI=1e-6),
+              ["gravity", "stretching", "bending", {"name": "contact", "stiffness": 50.0},
+               {"name": "pins", "points": list(range(12))}, {"name": "air_drag", "rate": 20.0}],
+              "implicit_euler")
+    s = m.initial_state()
+    for _ in range(60):
+        s, info = step(m, s, 2e-3)
+        assert info.ok, info.reason
+    eff = m.effects[3]
+    x = eff._samples(s.q)
+    da = x[eff.syarn == 0]; db = x[eff.syarn == 1]
+    dmin = np.min(np.linalg.norm(da[:, None] - db[None], axis=-1))
+    assert s.q[12:, 2].min() < 3 * r            # it fell onto yarn a ...
+    assert dmin > 1.5 * r                        # ... and rests on it (penetration < 25 % of 2r)
+
+
+def test_material_from_scene_mapping():
+    m = Mat.from_dict({"youngs_modulus": 1e7})
+    ea, ei = m.stiffness(1e-3)
+    assert ea == pytest.approx(1e7 * np.pi * 1e-6) and ei == pytest.approx(1e7 * np.pi * 1e-12 / 4)
+    assert Mat.from_dict({"EA": 2.0, "EI": 3e-6}).stiffness(1e-3) == (2.0, 3e-6)
+    with pytest.raises(MaterialError, match="poisson"):
+        Mat.from_dict({"E": 1e7, "poisson": 0.3})
+
+
+def test_back_and_forth_extension_follows_the_prescribed_path():
+    n = 10
+    y = Yarn(line(n, L=0.01), 0.5, 1e-4, 1e-4)
+    spec = {"name": "prescribed_motion", "points": [n - 2, n - 1], "velocity": [0.01, 0, 0],
+            "mode": "back_and_forth", "period": 0.1}
+    m = Model([y], Material(EA=1.0, EI=1e-7), ["stretching", "bending", {"name": "pins", "points": [0, 1]}, spec,
+                                               {"name": "damping", "relaxation_time": 1e-3}], "bdf2")
+    s = m.initial_state()
+    ext = []
+    for _ in range(100):
+        s, info = step(m, s, 1e-3)
+        assert info.ok, info.reason
+        ext.append(s.q[n - 2, 0] - m.disc.rest_q[n - 2, 0])
+    ext = np.array(ext)
+    assert ext.max() == pytest.approx(0.01 * 0.05, rel=1e-9)        # out 0.5 mm at t = 50 ms ...
+    assert abs(ext[-1]) < 1e-12                                      # ... and back at t = 100 ms
+    assert m.constraint_residual(s.q, s.t) < 1e-12
+    assert s.q[2:n - 2, 0].max() > m.disc.rest_q[2:n - 2, 0].max() - 1e-3   # interior followed, no NaN
+
+
+def test_interop_builds_a_model_from_rest_state_fields():
+    from knit_sim.interop import binding_specs, yarns_from_rest_state
+    from knit_sim.synthetic import jersey_like
+    yarns, b = jersey_like(3, 2)
+    rest = {"yarns": [y.points for y in yarns], "tension": 0.5, "radius": [2.5e-4] * 3,
+            "linear_density": 3e-5}
+    ys = yarns_from_rest_state(rest)
+    m = Model(ys, Material(EA=1.0, EI=1e-8), ["gravity", *binding_specs(b)])
+    assert m.n_constraints == len(b["row_offsets"]) - 1
+    assert [e.name for e in m.effects] == ["gravity", "orientation_springs"]
+    assert m.constraint_residual(m.disc.rest_q, 0.0) < 1e-15
