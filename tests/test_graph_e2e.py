@@ -59,3 +59,50 @@ def test_edit_pattern_while_the_graph_runs(tmp_path, knit_up):
     rc, out = graph.finish()
     assert rc == 0, out
     assert "[sim]" in out and "[pattern]" in out and "[rest_state]" in out
+
+
+def test_record_the_whole_graph(tmp_path, knit_up):
+    """The product graph records itself: a bag others can read and an .rrd that verifies."""
+    import subprocess
+    import sys
+
+    from rosbags.highlevel import AnyReader
+    from rosbags.typesys import Stores, get_typestore
+
+    pattern = tmp_path / "swatch.knit"
+    pattern.write_text("gggg\n" * 4)
+    scene = tmp_path / "e2e.yaml"
+    scene.write_text(SCENE.format(pattern=pattern.name))
+    bag, rrd = tmp_path / "bag", tmp_path / "run.rrd"
+    params = tmp_path / "params.yaml"
+    params.write_text(f"rerun:\n  ros__parameters:\n    viewer: none\n    rrd_path: {rrd}\n"
+                      f"recorder:\n  ros__parameters:\n    bag_dir: {bag}\n")
+    graph = knit_up(str(scene), "--params-file", str(params))
+    graph.wait_for(1, "recording /knit/yarn_state", timeout=90)
+    graph.wait_for(1, "[sim] ", timeout=90)
+    probe = Probe()
+    try:  # wait until yarn states flow, then let a few more be recorded
+        probe.subscribe(YarnState, YARN_STATE, STREAM)
+        probe.wait_for(lambda: len(probe.messages(YARN_STATE)) >= 10, 90, "10 yarn states")
+    finally:
+        probe.close()
+    graph.proc.send_signal(signal.SIGINT)
+    rc, out = graph.finish(timeout=60)
+    assert rc == 0, out
+
+    counts, states = {}, []
+    with AnyReader([bag], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as reader:
+        for conn in reader.connections:
+            counts[conn.topic] = counts.get(conn.topic, 0) + conn.msgcount
+        for conn, _, raw in reader.messages():
+            if conn.topic == "/knit/yarn_state":
+                states.append(reader.deserialize(raw, conn.msgtype))
+            elif conn.topic == "/knit/topology":
+                topo = reader.deserialize(raw, conn.msgtype)
+    assert counts["/knit/topology"] == 1 and counts["/knit/rest_state"] == 1 and counts["/clock"] >= 10
+    assert len(states) >= 10 and all(np.isfinite(s.yarns.points).all() for s in states)
+    assert [s.sim_time for s in states] == sorted(s.sim_time for s in states)
+    assert topo.pattern_text == "gggg\n" * 4 and len(topo.loop_row) == 16
+    rerun = str(__import__("pathlib").Path(sys.executable).with_name("rerun"))
+    verify = subprocess.run([rerun, "rrd", "verify", str(rrd)], capture_output=True, text=True, timeout=120)
+    assert verify.returncode == 0, verify.stdout + verify.stderr
