@@ -127,18 +127,37 @@ class _Jacobian:
             A = J
         self.lu = _factor(model, A, "implicit step KKT matrix")
         self.fresh_at = fresh_at
+        self.s = s if model.n_constraints else 1.0
+
+    def project(self, model, x, c):
+        """Projection of x onto G x = c in the metric of J (one solve with this factor, no mass KKT)."""
+        r = c - model.G @ x
+        if not model.n_constraints or np.abs(r).max() == 0.0:
+            return x
+        n = model.n_points
+        rhs = np.concatenate([np.zeros(3 * n), self.s * r.ravel()])
+        return x + _solve(model, self.lu, rhs)[: 3 * n].reshape(n, 3)
+
+
+def _h_key(h_e: float) -> float:
+    """Cache key of a step size: equal to 10 significant digits (t_end - t accumulates round-off)."""
+    return float(f"{h_e:.10g}")
 
 
 def _rest_hessian(model: Model, h_e: float):
-    key = ("rest_hessian", h_e)
+    key = ("rest_hessian", _h_key(h_e))
     if key not in model.cache:
         q = model.disc.rest_q
-        model.cache[key] = model.hessian(q, StepContext.implicit_step(0.0, q, h_e), psd=True)
+        # robust (stiffer) iteration matrix: on the real, tightly curved rest geometry the projected bending
+        # Hessian is nearly null where the curvature plane turns, the first line search fails and the
+        # Jacobian had to be rebuilt robustly in the first step anyway (a second factorization)
+        ctx = StepContext(0.0, True, None, q, float(h_e), robust=model.options.robust_rest_jacobian)
+        model.cache[key] = model.hessian(q, ctx, psd=True)
     return model.cache[key]
 
 
 def _jacobian(model: Model, h_e: float) -> _Jacobian:
-    key = ("jacobian", h_e)
+    key = ("jacobian", _h_key(h_e))
     jac = model.cache.get(key)
     if jac is None:
         jac = _Jacobian(model, h_e, _rest_hessian(model, h_e), None)
@@ -156,7 +175,8 @@ def _implicit_solve(model: Model, xhat, alpha, h_e, t_eval, c_target, info: Step
     n = model.n_points
     M = model.mass
     ctx = StepContext.implicit_step(t_eval, alpha, h_e)
-    x = project(model, xhat, c_target) if model.n_constraints else xhat.copy()
+    jac = _jacobian(model, h_e)
+    x = jac.project(model, xhat, c_target) if model.n_constraints else xhat.copy()
     h2 = h_e * h_e
 
     def merit(xx):
@@ -171,7 +191,6 @@ def _implicit_solve(model: Model, xhat, alpha, h_e, t_eval, c_target, info: Step
     phi, r, (parts, noise) = merit(x)
     if not np.isfinite(phi):
         return None, "non-finite energy at the predictor"
-    jac = _jacobian(model, h_e)
     if opt.jacobian == "newton":
         jac = _Jacobian(model, h_e, model.hessian(x, ctx, psd=True), x)
     zeros_c = np.zeros((model.n_constraints, 3))
@@ -247,7 +266,7 @@ def _implicit_solve(model: Model, xhat, alpha, h_e, t_eval, c_target, info: Step
 def _refresh(model, h_e, x, ctx):
     jac = _Jacobian(model, h_e, model.hessian(x, ctx, psd=True), x.copy())
     if model.options.jacobian == "rest":
-        model.cache[("jacobian", h_e)] = jac      # reuse in later steps until it is slow again
+        model.cache[("jacobian", _h_key(h_e))] = jac      # reuse in later steps until it is slow again
     return jac
 
 

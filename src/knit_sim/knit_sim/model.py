@@ -160,6 +160,7 @@ class IntegratorOptions:
     jacobian: str = "rest"          # "rest": constant-stiffness Jacobian, refreshed only on slow convergence;
                                      # "newton": exact (PSD-projected) Jacobian refactorized every iteration
     slow_ratio: float = 0.5          # refresh the Jacobian when |dq_k| / |dq_k-1| exceeds this
+    robust_rest_jacobian: bool = True  # build the rest Jacobian with the robust (isotropic) bending stiffness
     max_line_search: int = 8
     energy_jump_rtol: float = 0.5    # reject a step whose total energy rises more than this (relative)
     dt_min: float = 1e-9             # step floor (s)

@@ -6,7 +6,6 @@ carries state across rebuilds and collects diagnostics.
 """
 from __future__ import annotations
 
-import hashlib
 import time
 from dataclasses import dataclass
 
@@ -75,11 +74,6 @@ class RestInput:
         if len({v.size for v in st.values()}) > 1:
             raise ModelError("rest state: stitch_* arrays differ in length")
         return cls(int(f.get("generation", 0)), offs, pts, bindings=dict(f.get("bindings") or {}), **per_yarn, **st)
-
-    def yarn_digests(self) -> list[str]:
-        """Identity of each yarn's rest geometry: equal digests = the yarn still corresponds."""
-        return [hashlib.sha1(self.points[a:b].tobytes()).hexdigest()
-                for a, b in zip(self.point_offsets[:-1], self.point_offsets[1:])]
 
     def select(self, selector) -> np.ndarray:
         """Global control point indices named by a selector:
@@ -160,6 +154,18 @@ def build_model(rest: RestInput, scene: Scene) -> tuple[Model, dict]:
     return model, {"dt": dt}
 
 
+def _corresponding_points(new: np.ndarray, old: np.ndarray, tol: float = 1e-9):
+    """Indices (new, old) of control points with the same rest position (to tol m), vectorized."""
+    keys = np.round(np.vstack([old, new]) / tol).astype(np.int64)
+    _, inv = np.unique(keys, axis=0, return_inverse=True)
+    inv = inv.ravel()
+    owner = np.full(inv.max() + 1, -1, np.int64)
+    owner[inv[:len(old)][::-1]] = np.arange(len(old))[::-1]  # first old point of each position
+    match = owner[inv[len(old):]]
+    hit = np.flatnonzero(match >= 0)
+    return hit, match[hit]
+
+
 def _admissible(model: Model, q: np.ndarray, free: np.ndarray, t: float) -> np.ndarray:
     """Smallest change of the free control points that satisfies G q = c(t); all points if that is not enough."""
     from scipy.sparse.linalg import lsqr
@@ -189,38 +195,32 @@ class SimRunner:
         self.rest: RestInput | None = None
         self.paused = False
         self.failed: str = ""
-        self._digests: list[str] = []
         self._window = {"sim": 0.0, "wall": 0.0, "steps": 0, "timers": {}}
 
     # -- model lifecycle ---------------------------------------------------------------------------------------
     def load_rest(self, fields: dict) -> int:
-        """Build a model for a new rest state; returns how many yarns kept their state. On error the previous
-        model and state stay (the exception propagates)."""
+        """Build a model for a new rest state; returns how many control points kept their state (those whose rest
+        position is unchanged: an edit keeps the unchanged part of the fabric moving). On error the previous model
+        and state stay (the exception propagates)."""
         rest = RestInput.from_fields(fields)
         model, meta = build_model(rest, self.scene)
         state = model.initial_state()
         carried = 0
         if self.sim is not None:
-            old = {d: i for i, d in enumerate(self._digests)}
-            q, v = state.q.copy(), state.v.copy()
-            oo, no = self.rest.point_offsets, rest.point_offsets
-            for j, d in enumerate(rest.yarn_digests()):
-                i = old.get(d)
-                if i is not None:
-                    q[no[j]:no[j + 1]] = self.sim.state.q[oo[i]:oo[i + 1]]
-                    v[no[j]:no[j + 1]] = self.sim.state.v[oo[i]:oo[i + 1]]
-                    carried += 1
+            new_idx, old_idx = _corresponding_points(rest.points, self.rest.points)
+            carried = int(new_idx.size)
             if carried:
-                # Carried yarns meet fresh ones at rest: make the state admissible by moving only the fresh yarns.
+                q, v = state.q.copy(), state.v.copy()
+                q[new_idx] = self.sim.state.q[old_idx]
+                v[new_idx] = self.sim.state.v[old_idx]
                 free = np.ones(model.n_points, bool)
-                for j, d in enumerate(rest.yarn_digests()):
-                    if d in old:
-                        free[no[j]:no[j + 1]] = False
+                free[new_idx] = False
+                # Kept points meet fresh ones at rest: make the state admissible by moving only the fresh ones.
                 q = _admissible(model, q, free, self.sim.state.t)
                 state = State(q, v, self.sim.state.t)
             else:
                 state = State(state.q, state.v, self.sim.state.t)
-        self.model, self.rest, self._digests = model, rest, rest.yarn_digests()
+        self.model, self.rest = model, rest
         self.sim = Simulator(model, state, dt=meta["dt"])
         self.failed = ""
         self._reset_window()

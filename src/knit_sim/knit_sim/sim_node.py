@@ -86,7 +86,7 @@ class SimNode(Node):
         m = self.runner.model
         self.status.ok(f"model for rest state {msg.generation}: {m.n_points} control points, "
                        f"{m.n_constraints} constraint rows, {m.integrator}, built in "
-                       f"{time.perf_counter() - t0:.3f} s; {carried} yarn(s) kept their state",
+                       f"{time.perf_counter() - t0:.3f} s; {carried} control point(s) kept their state",
                        generation=msg.generation)
         self._publish()
 

@@ -84,20 +84,23 @@ def test_an_effect_left_out_is_never_built_nor_called(monkeypatch):
     assert d["effect_time"][1] > 0 and d["steps"] >= 5  # adaptive steps may be smaller than dt
 
 
-def test_edit_keeps_the_state_of_yarns_that_still_correspond():
+@pytest.mark.parametrize("mode", ["per_row", "continuous"])
+def test_edit_keeps_the_state_of_the_unchanged_fabric(mode):
     scene = parse_scene(TINY.replace("top_row", "bottom_row").replace("duration: 0.05", "duration: 0"))
     runner = SimRunner(scene)
-    runner.load_rest(fields("gggg\ngggg\ngggg\n", yarn_mode="per_row"))
+    runner.load_rest(fields("gggg\ngggg\ngggg\n", yarn_mode=mode))
     runner.advance(0.1)
-    before = runner.sim.state.q.copy()
-    moved = np.abs(before - runner.model.disc.rest_q).max()
+    before, rest_before = runner.sim.state.q.copy(), runner.model.disc.rest_q.copy()
+    moved = np.abs(before - rest_before).max()
     assert moved > 1e-6
-    # Add a row on top: the three old row-yarns are unchanged in the rest state and keep their state.
-    carried = runner.load_rest(fields("gggg\ngggg\ngggg\ngggg\n", yarn_mode="per_row"))
-    assert carried == 3 and runner.sim.state.t == pytest.approx(0.1)
-    n_old = before.shape[0]
-    kept = runner.sim.state.q[:n_old]
-    assert np.abs(kept - before).max() < 0.2 * moved  # only the projection onto the new bindings moves them
+    # Add a row on top: the old rows' rest geometry is unchanged, so their points keep their state.
+    carried = runner.load_rest(fields("gggg\ngggg\ngggg\ngggg\n", yarn_mode=mode))
+    assert runner.sim.state.t == pytest.approx(0.1)
+    new_rest = runner.model.disc.rest_q
+    same = np.flatnonzero(np.all(np.abs(new_rest[:, None] - rest_before[None]) < 1e-9, axis=2).any(axis=1))
+    assert carried == same.size and carried >= (0.9 if mode == "continuous" else 1.0) * len(rest_before)
+    if mode == "per_row":  # the old rows are the first three yarns, point for point
+        np.testing.assert_allclose(runner.sim.state.q[:len(before)], before, atol=1e-12)
     assert runner.model.constraint_residual(runner.sim.state.q, runner.sim.state.t) < 1e-9
 
 
