@@ -53,7 +53,7 @@ if [ "$(cat "$STAMPS/colcon" 2>/dev/null)" != "$want" ] || [ ! -f ros_ws/install
   say "colcon build (ros_ws/)"
   (
     export PATH="$VENV/bin:$PATH" AMENT_PREFIX_PATH="$VENV" CMAKE_PREFIX_PATH="$VENV"
-    cd ros_ws
+    mkdir -p ros_ws && cd ros_ws
     colcon build --base-paths ../src --symlink-install \
       --cmake-args -DPython3_EXECUTABLE="$VENV/bin/python" -DBUILD_TESTING=OFF \
       --event-handlers console_cohesion- summary+ 2>&1 | grep -v "has no local_setup" || exit "${PIPESTATUS[0]}"
