@@ -90,3 +90,31 @@ def test_named_default_and_unknown_tying(child_env):
     finally:
         probe.close()
         stop_node(bad)
+
+
+def test_load_pattern_service(child_env):
+    from knit_interfaces.srv import LoadPattern
+
+    node = start_node("knit_topology.pattern_node", "-p", "tying:=jersey", env=child_env())
+    probe = Probe()
+    try:
+        probe.subscribe(Topology, TOPOLOGY, LATCHED)
+        probe.wait_for(lambda: probe.messages(TOPOLOGY), 30, "default topology")
+        client = probe.node.create_client(LoadPattern, "/pattern/load_pattern")
+        probe.wait_for(client.service_is_ready, 30, "load_pattern service")
+
+        def call(text, fmt=""):
+            future = client.call_async(LoadPattern.Request(text=text, format=fmt))
+            probe.wait_for(future.done, 30, "load_pattern reply")
+            return future.result()
+
+        bad = call("gg\ngR9g\n")  # beyond the racking limit, line 2
+        assert not bad.success and ":2:" in bad.message and bad.generation == 1
+        good = call(";!knitout-2\n;;Carriers: 1\ninhook 1\nknit + f0 1\nknit + f1 1\nreleasehook 1\n"
+                    "knit - f1 1\nknit - f0 1\nouthook 1\n", "knitout")
+        assert good.success and good.generation == 2
+        topo = probe.wait_for(lambda: [m for m in probe.messages(TOPOLOGY) if m.generation == 2], 10, "topology")
+        assert topo[-1].format == "knitout" and len(topo[-1].loop_row) == 4 and len(topo[-1].through_child) == 2
+    finally:
+        probe.close()
+        stop_node(node)
