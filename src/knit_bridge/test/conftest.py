@@ -56,7 +56,4 @@ def domain_id():
         os.environ['ROS_DOMAIN_ID'] = old
 
 
-def rerun_cli(*args, timeout=120, **kw) -> subprocess.CompletedProcess:
-    exe = Path(sys.executable).with_name('rerun')
-    return subprocess.run([str(exe), *map(str, args)], capture_output=True, text=True,
-                          timeout=timeout, **kw)
+from bridge_testutil import rerun_cli  # noqa: E402,F401  (kept importable from here)

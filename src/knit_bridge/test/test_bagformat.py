@@ -6,7 +6,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
-from conftest import rerun_cli
+from bridge_testutil import rerun_cli
 from rclpy.serialization import serialize_message
 
 import synth

@@ -147,7 +147,7 @@ def test_strain_mode_colours_per_segment():
 
 
 def test_blueprint_and_file_sink_write_verified_rrd(tmp_path):
-    from conftest import rerun_cli
+    from bridge_testutil import rerun_cli
     path = tmp_path / 'x.rrd'
     rec = rrd_sinks.new_recording()
     sinks = rrd_sinks.Sinks(rec, viewer='none', rrd_path=str(path))
