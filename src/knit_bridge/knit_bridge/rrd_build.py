@@ -190,8 +190,9 @@ def blueprint(bbox=None) -> rrb.Blueprint:
                 rrb.TimeSeriesView(name='energy (J)', origin='/stats/energy'),
                 rrb.TimeSeriesView(name='constraint residual (m)', origin='/stats/residual'),
                 rrb.TimeSeriesView(name='performance', origin='/stats/perf'),
+                rrb.TimeSeriesView(name='reaction force (N), displacement (m)', origin='/stats/force'),
                 rrb.TextLogView(name='status', origin='/status'),
-                row_shares=[3, 2, 2, 2]),
+                row_shares=[3, 2, 2, 2, 2]),
             column_shares=[3, 2]),
         rrb.TimePanel(timeline='sim_time'),
         collapse_panels=True)
@@ -357,6 +358,16 @@ class SceneLogger:
         self.rec.log('/stats/perf/real_time_factor', rr.Scalars(float(msg.real_time_factor)))
         self.rec.log('/stats/perf/dt', rr.Scalars(float(msg.dt)))
         self.rec.log('/stats/perf/step_wall_time', rr.Scalars(float(msg.step_wall_time)))
+        force = _np(msg.reaction_force, np.float64)
+        rnames = list(msg.reaction_names)
+        if len(force) != 3 * len(rnames):
+            raise InputError(f'{where}: {len(rnames)} reaction_names but {len(force)} reaction_force values')
+        for name, f in zip(rnames, force.reshape(-1, 3)):
+            for axis, value in zip('xyz', f):
+                self.rec.log(f'/stats/force/{entity_name(name)}/{axis}', rr.Scalars(float(value)))
+        disp = _np(msg.prescribed_displacement, np.float64)
+        for k, d in enumerate(disp.reshape(-1, 3)):
+            self.rec.log(f'/stats/force/displacement_{k}/norm', rr.Scalars(float(np.linalg.norm(d))))
 
     def log_status(self, msg) -> None:
         self._stamp()

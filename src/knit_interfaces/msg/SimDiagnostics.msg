@@ -13,3 +13,9 @@ float64[] effect_time       # wall time per step spent in each effect, s
 float64 step_wall_time      # mean wall time per accepted step, s
 float64 real_time_factor    # simulated seconds per wall second over the interval
 bool paused
+# Reaction forces (only when the scene sets run.reaction_forces): the total force each clamp-like constraint
+# effect (pins, prescribed_motion) applies to the fabric, quasi-static (inertia neglected), from
+# G^T lambda = -Q solved in the least-squares sense with the constant G G^T factorized once.
+string[] reaction_names
+float64[] reaction_force    # N, (x, y, z) per name
+float64[] prescribed_displacement  # m, (x, y, z) of each prescribed_motion at sim_time (force-extension plots)

@@ -356,6 +356,74 @@ class Bending(_SegmentEffect):
         return Haa, Hab, Hbb
 
 
+class ShapeMatching(_SegmentEffect):
+    """Bend-and-twist regularization on the control polygon: per segment s (4 control points),
+    E_s = 0.5 k_s min_{R in SO(3), c} sum_k |q_k - c - R y_k|^2, y_k the centred rest points (shape matching /
+    as-rigid-as-possible). Rotation and translation invariant by construction, zero at rest, and it resists every
+    non-rigid change of the local shape - in particular the curvature plane turning and the end control points
+    flapping, which the Frenet-curvature bending energy does not see. R is the Kabsch rotation (batched 3x3
+    SVD); by the envelope theorem the gradient is exactly k_s (x_k - R y_k) (x centred). The Hessian returned
+    is the frozen-rotation one, k_s (I_4 - 11^T/4) (x) I_3: constant, PSD, an upper bound of the exact Hessian
+    in the rotation directions; the implicit integrators use it as the iteration matrix.
+    k_s = scale * EI_s / L_s^3 (N/m), L_s the rest chord of the segment's control polygon."""
+
+    name = "shape_matching"
+
+    def __init__(self, model, scale: float = 1.0):
+        super().__init__(model)
+        scale = _nonneg(self.name, "scale", scale)
+        d = self.disc
+        P0 = d.rest_q[d.seg_idx]                                      # (S,4,3)
+        self.Y = P0 - P0.mean(axis=1, keepdims=True)
+        L = np.linalg.norm(np.diff(P0, axis=1), axis=-1).sum(axis=1)   # polygon length (m)
+        L = np.maximum(L, 1e-12)
+        self.k = scale * model.EI / L ** 3                             # (S,) N/m
+        self._rest_H = None
+
+    def _residual(self, q):
+        X = q[self.disc.seg_idx]
+        X = X - X.mean(axis=1, keepdims=True)
+        A = np.einsum("ski,skj->sij", X, self.Y)                       # (S,3,3) cross-covariance
+        U, _, Vt = np.linalg.svd(A)
+        det = np.linalg.det(np.matmul(U, Vt))
+        U = U.copy()
+        U[:, :, 2] *= np.where(det < 0, -1.0, 1.0)[:, None]
+        R = np.matmul(U, Vt)
+        return X - np.einsum("sij,skj->ski", R, self.Y)                # (S,4,3)
+
+    def energy(self, q, t=0.0):
+        D = self._residual(q)
+        return 0.5 * float(np.sum(self.k[:, None, None] * D * D))
+
+    def evaluate(self, q, ctx, F):
+        D = self._residual(q)
+        F -= scatter_points(self.disc.seg_idx, self.k[:, None, None] * D, self.model.n_points)
+        return 0.5 * float(np.sum(self.k[:, None, None] * D * D))
+
+    def _blocks(self, X):
+        """k_s times the projector onto the complement of the rigid motions of the centred points X (S,4,3):
+        the exact Hessian at the rest shape (zero residual). Elsewhere it is a PSD iteration matrix that drops
+        the residual-dependent terms. Rigid motions get no stiffness, so the fabric's global bending (local
+        rotations of segments) is not stiffened."""
+        S = X.shape[0]
+        I3 = np.eye(3)
+        T = np.broadcast_to(np.tile(I3, (4, 1)) / 2.0, (S, 12, 3))                   # orthonormal translations
+        W = np.zeros((S, 12, 3))
+        for a in range(3):
+            W[:, :, a] = np.cross(I3[a], X).reshape(S, 12)                           # omega_a x x_k
+        Qw, Rw = np.linalg.qr(W)
+        keep = np.abs(np.einsum("sii->si", Rw)) > 1e-9 * np.linalg.norm(X.reshape(S, 12), axis=1)[:, None]
+        Qw = Qw * keep[:, None, :]                                                     # collinear: 2 rotations
+        Pm = np.eye(12) - np.matmul(T, np.swapaxes(T, 1, 2)) - np.matmul(Qw, np.swapaxes(Qw, 1, 2))
+        Pm = self.k[:, None, None] * Pm
+        return Pm.reshape(S, 4, 3, 4, 3).transpose(0, 1, 3, 2, 4)                    # (S,4,4,3,3)
+
+    def hessian(self, q, ctx, psd=False):
+        X = q[self.disc.seg_idx]
+        X = X - X.mean(axis=1, keepdims=True)
+        return self._assemble(self._blocks(X))
+
+
 # ----------------------------------------------------------------------------------------- global ones ---
 class Gravity(Effect):
     """Uniform gravity g (m/s^2). Generalized force Q_i = g int rho b_i = g * (M 1)_i, exact (partition of
@@ -713,7 +781,7 @@ class PrescribedMotion(ConstraintEffect):
 EFFECTS = {
     "gravity": Gravity, "stretching": Stretching, "bending": Bending, "damping": Damping,
     "air_drag": AirDrag, "bindings": Bindings, "orientation_springs": OrientationSprings, "pins": Pins,
-    "prescribed_motion": PrescribedMotion, "load": Load, "contact": Contact,
+    "prescribed_motion": PrescribedMotion, "load": Load, "contact": Contact, "shape_matching": ShapeMatching,
 }
 
 

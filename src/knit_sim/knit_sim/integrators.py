@@ -38,6 +38,7 @@ class StepInfo:
     newton_iterations: int = 0
     line_search_cuts: int = 0
     jacobian_refreshes: int = 0
+    anderson_steps: int = 0
     constraint_residual: float = 0.0
     kinetic_energy: float = float("nan")
     potential_energy: dict = field(default_factory=dict)
@@ -176,7 +177,6 @@ def _implicit_solve(model: Model, xhat, alpha, h_e, t_eval, c_target, info: Step
     M = model.mass
     ctx = StepContext.implicit_step(t_eval, alpha, h_e)
     jac = _jacobian(model, h_e)
-    x = jac.project(model, xhat, c_target) if model.n_constraints else xhat.copy()
     h2 = h_e * h_e
 
     def merit(xx):
@@ -185,10 +185,44 @@ def _implicit_solve(model: Model, xhat, alpha, h_e, t_eval, c_target, info: Step
         Md = M.dot(d)
         kin = 0.5 * float(np.sum(d * Md))
         # round-off level of Phi (large potentials such as gravity cancel in differences)
-        noise = 1e-12 * (kin + h2 * sum(abs(v) for v in parts.values()))
+        noise = opt.merit_noise * (kin + h2 * sum(abs(v) for v in parts.values()))
         return kin + h2 * P, Md - h2 * F, (parts, noise)
 
-    phi, r, (parts, noise) = merit(x)
+    mtot = M.total
+    phi = np.nan
+    x = None
+    if opt.fused_first_step and opt.jacobian == "rest":
+        # first Newton step taken from the (infeasible) predictor, projection included: one KKT solve
+        # [[J, G^T], [G, 0]] [dq; mu] = [-r(xhat); c - G xhat] instead of a projection solve plus a Newton solve.
+        # Full step (the predictor is within the quadratic model's reach in a smooth step); the line-searched
+        # iteration below continues from the feasible x if it has not converged.
+        phi0, r0, (parts0, noise0) = merit(xhat)
+        viol = c_target - model.G @ xhat if model.n_constraints else np.zeros((0, 3))
+        feasible = not viol.size or np.abs(viol).max() <= 1e-13 * max(1.0, float(np.abs(xhat).max()))
+        if np.isfinite(phi0):
+            rhs = -r0.ravel()
+            if model.n_constraints:
+                rhs = np.concatenate([rhs, (jac.s * viol).ravel()])
+            dq = _solve(model, jac.lu, rhs)[: 3 * n].reshape(n, 3)
+            if np.all(np.isfinite(dq)):
+                xf = xhat + dq
+                phif, rf, (partsf, noisef) = merit(xf)
+                rms = np.sqrt(max(float(np.sum(dq * M.dot(dq))), 0.0) / mtot)
+                if np.isfinite(phif) and rms < opt.newton_tol:
+                    info.increments.append(rms)
+                    info.newton_iterations += 1
+                    return xf, partsf
+                # a full step is kept only where Phi can be compared (feasible predictor) and it passes Armijo
+                if feasible and np.isfinite(phif) and \
+                        phif <= phi0 + 1e-4 * float(np.sum(r0 * dq)) + 10 * max(noise0, noisef):
+                    info.increments.append(rms)
+                    info.newton_iterations += 1
+                    x, phi, r, parts, noise = xf, phif, rf, partsf, noisef
+                elif feasible:
+                    x, phi, r, parts, noise = xhat.copy(), phi0, r0, parts0, noise0
+    if x is None:
+        x = jac.project(model, xhat, c_target) if model.n_constraints else xhat.copy()
+        phi, r, (parts, noise) = merit(x)
     if not np.isfinite(phi):
         return None, "non-finite energy at the predictor"
     if opt.jacobian == "newton":
@@ -196,7 +230,7 @@ def _implicit_solve(model: Model, xhat, alpha, h_e, t_eval, c_target, info: Step
     zeros_c = np.zeros((model.n_constraints, 3))
     prev = None
     refreshed = False
-    mtot = M.total
+    hist_x, hist_f = [], []          # Anderson acceleration memory: iterates and their Newton increments
     for _ in range(2 * opt.max_newton + 2):
         rhs = np.vstack([-r, zeros_c]).ravel() if model.n_constraints else -r.ravel()
         dq = _solve(model, jac.lu, rhs)[: 3 * n].reshape(n, 3)
@@ -216,45 +250,60 @@ def _implicit_solve(model: Model, xhat, alpha, h_e, t_eval, c_target, info: Step
             _, _, (parts, _) = merit(x)
             info.newton_iterations += 1
             return x, parts
+        d = dq
+        if opt.anderson and hist_x:
+            d_aa = _anderson_direction(M, x, dq, hist_x, hist_f)
+            if d_aa is not None:
+                s_aa = float(np.sum(r * d_aa))
+                if np.isfinite(s_aa) and s_aa < 0:
+                    d, slope = d_aa, s_aa
+                    info.anderson_steps += 1
+        if opt.anderson:
+            hist_x.append(x)
+            hist_f.append(dq)
+            del hist_x[:-(opt.anderson + 1)], hist_f[:-(opt.anderson + 1)]
         if slope >= 0:
             # not a descent direction for this Jacobian: refresh it at x once, else give up
-            if refreshed or opt.jacobian == "newton":
+            if refreshed or opt.jacobian == "newton" or not opt.refresh:
                 return None, "Newton direction is not a descent direction"
             jac, refreshed = _refresh(model, h_e, x, ctx), True
             info.jacobian_refreshes += 1
             prev = None
+            hist_x.clear(); hist_f.clear()
             continue
         step = 1.0
         for ls in range(opt.max_line_search + 1):
-            xn = x + step * dq
+            xn = x + step * d
             phin, rn, (partsn, noisen) = merit(xn)
             if np.isfinite(phin) and phin <= phi + 1e-4 * step * slope + 10 * max(noise, noisen):
                 break
             step *= 0.5
             info.line_search_cuts += 1
         else:
-            if info.jacobian_refreshes < 2 and opt.jacobian != "newton":
+            if info.jacobian_refreshes < 2 and opt.jacobian != "newton" and opt.refresh:
                 # the quadratic model is far off (soft, nearly massless modes): a stiffer, robust Jacobian
                 rctx = StepContext(ctx.t, True, None, ctx.alpha, ctx.h_e, robust=True)
                 jac, refreshed = _refresh(model, h_e, x, rctx), True
                 info.jacobian_refreshes += 1
                 prev = None
+                hist_x.clear(); hist_f.clear()
                 continue
             return None, "line search failed"
         x, phi, r, parts, noise = xn, phin, rn, partsn, noisen
         info.newton_iterations += 1
-        moved = step * rms
+        moved = step * (rms if d is dq else np.sqrt(max(float(np.sum(d * M.dot(d))), 0.0) / mtot))
         if moved < opt.newton_tol:
             return x, parts
         if opt.jacobian == "newton":
             jac = _Jacobian(model, h_e, model.hessian(x, ctx, psd=True), x)
-        elif not refreshed and (info.newton_iterations >= opt.max_newton
+        elif not refreshed and opt.refresh and (info.newton_iterations >= opt.max_newton
                                 or (prev is not None and info.newton_iterations >= 3
                                     and moved > opt.slow_ratio * prev)):
             # slow contraction: the constant Jacobian is too far from the current one; refresh once per step
             jac, refreshed = _refresh(model, h_e, x, ctx), True
             info.jacobian_refreshes += 1
             prev = None
+            hist_x.clear(); hist_f.clear()
             continue
         prev = moved
     if info.increments and info.increments[-1] < opt.newton_accept:
@@ -263,16 +312,67 @@ def _implicit_solve(model: Model, xhat, alpha, h_e, t_eval, c_target, info: Step
     return None, "Newton did not converge"
 
 
+def _anderson_direction(M, x, f, hist_x, hist_f):
+    """Anderson (type II) acceleration of the modified-Newton fixed point x -> x + f(x), f = -J^-1 r in the
+    constraint null space: with dX, dF the differences of the stored iterates and increments, minimize
+    |f - dF g|_M and step d = f - (dX + dF) g. A combination of null-space vectors, so G d = 0 exactly.
+    The constant Jacobian is too stiff in the soft (curvature-plane, end-point) modes, where plain modified
+    Newton contracts at ~0.9 per iteration; the acceleration recovers those modes in a few iterations."""
+    xs = hist_x + [x]
+    fs = hist_f + [f]
+    dX = [xs[i + 1] - xs[i] for i in range(len(xs) - 1)]
+    dF = [fs[i + 1] - fs[i] for i in range(len(fs) - 1)]
+    MdF = [M.dot(v) for v in dF]
+    k = len(dF)
+    A = np.array([[float(np.sum(dF[i] * MdF[j])) for j in range(k)] for i in range(k)])
+    b = np.array([float(np.sum(MdF[i] * f)) for i in range(k)])
+    if not np.all(np.isfinite(A)) or np.trace(A) <= 0:
+        return None
+    A = A + 1e-10 * np.trace(A) / k * np.eye(k)
+    try:
+        g = np.linalg.solve(A, b)
+    except np.linalg.LinAlgError:
+        return None
+    d = f.copy()
+    for i in range(k):
+        d -= g[i] * (dX[i] + dF[i])
+    return d if np.all(np.isfinite(d)) else None
+
+
 def _refresh(model, h_e, x, ctx):
+    if model.options.robust_refresh and not ctx.robust:
+        ctx = StepContext(ctx.t, True, None, ctx.alpha, ctx.h_e, robust=True)
     jac = _Jacobian(model, h_e, model.hessian(x, ctx, psd=True), x.copy())
     if model.options.jacobian == "rest":
         model.cache[("jacobian", _h_key(h_e))] = jac      # reuse in later steps until it is slow again
     return jac
 
 
+def _bdf2_history(model: Model, state: State, h: float) -> State:
+    """A second-order accurate fictitious previous step (q, v at t - h) from a Taylor expansion with the
+    unconstrained acceleration a0 = M^-1 Q(q0, v0), projected onto the constraints at t - h (position) and onto
+    the current constraint velocities (velocity). Lets BDF2 start, or change its step, with the BDF2 formula
+    itself (one Jacobian, h_e = 2h/3) instead of an implicit Euler step that needs a second factorization
+    (h_e = h). Local error O(h^3) in the history, so the method stays second order."""
+    q0, v0, t0 = state.q, state.v, state.t
+    _, F, _ = model.evaluate(q0, StepContext.explicit(t0, v0))
+    a0 = model.mass.solve(F)
+    qm = q0 - h * v0 + 0.5 * h * h * a0
+    vm = v0 - h * a0
+    if model.n_constraints:
+        jac = _jacobian(model, 2.0 * h / 3.0)
+        qm = jac.project(model, qm, model.constraint_target(t0 - h))
+        vm = jac.project(model, vm, model.G @ v0)
+    return State(q0, v0, t0, prev_q=qm, prev_v=vm, prev_dt=h)
+
+
 def _implicit(model: Model, state: State, h: float, method: str):
     q0, v0, t0 = state.q, state.v, state.t
     info = StepInfo(False, h, method=method)
+    if method == "bdf2" and model.options.bdf2_start == "extrapolate" and (
+            state.prev_q is None or state.prev_dt is None or abs(state.prev_dt - h) > 1e-12 * h):
+        state = _bdf2_history(model, state, h)
+        info.method = "bdf2(start: extrapolated history)"
     if method == "bdf2" and state.prev_q is not None and state.prev_dt is not None \
             and abs(state.prev_dt - h) <= 1e-12 * h:
         h_e = 2.0 * h / 3.0

@@ -160,7 +160,14 @@ class IntegratorOptions:
     jacobian: str = "rest"          # "rest": constant-stiffness Jacobian, refreshed only on slow convergence;
                                      # "newton": exact (PSD-projected) Jacobian refactorized every iteration
     slow_ratio: float = 0.5          # refresh the Jacobian when |dq_k| / |dq_k-1| exceeds this
-    robust_rest_jacobian: bool = True  # build the rest Jacobian with the robust (isotropic) bending stiffness
+    bdf2_start: str = "extrapolate"  # BDF2 start / step change: "extrapolate" (Taylor history, same Jacobian)
+                                     # or "implicit_euler" (one IE step: a second factorization, h_e = h)
+    fused_first_step: bool = True    # first Newton step from the predictor with the projection in the same solve
+    anderson: int = 0                # > 0: Anderson acceleration of the constant-Jacobian iteration, memory size
+    merit_noise: float = 1e-12       # relative round-off allowance of the line search's Phi comparison
+    refresh: bool = True             # False: never refactor within a run (keep the rest Jacobian)
+    robust_refresh: bool = False     # refresh the Jacobian with the robust (isotropic) bending stiffness
+    robust_rest_jacobian: bool = False  # build the rest Jacobian with the robust (isotropic) bending stiffness
     max_line_search: int = 8
     energy_jump_rtol: float = 0.5    # reject a step whose total energy rises more than this (relative)
     dt_min: float = 1e-9             # step floor (s)
@@ -203,6 +210,8 @@ class Model:
         self.options = options or IntegratorOptions()
         if self.options.jacobian not in ("rest", "newton"):
             raise ModelError(f"unknown jacobian mode {self.options.jacobian!r}")
+        if self.options.bdf2_start not in ("extrapolate", "implicit_euler"):
+            raise ModelError(f"unknown bdf2_start {self.options.bdf2_start!r}")
         self.n_points = self.disc.n_points
         self.effects = []
         self.constraints = []

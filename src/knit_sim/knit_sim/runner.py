@@ -305,7 +305,34 @@ class SimRunner:
             "real_time_factor": w["sim"] / w["wall"] if w["wall"] > 0 else 0.0,
             "paused": bool(self.paused or self.failed or self.done),
         }
+        if self.scene.reaction_forces:
+            forces = self.reaction_forces()
+            out["reaction_names"] = list(forces)
+            out["reaction_force"] = np.array(list(forces.values())).ravel()
+            out["prescribed_displacement"] = np.array(
+                [c.s(s.state.t) * c.vel for c in m.constraints if c.name == "prescribed_motion"]).ravel()
         self._reset_window()
+        return out
+
+    def reaction_forces(self) -> dict:
+        """Total force (N, (3,)) that each pins / prescribed_motion effect applies to the fabric, quasi-static:
+        the constraint forces G^T lambda balance the generalized forces Q, lambda from (G G^T) lambda = -G Q
+        (G G^T is constant: factorized once per model)."""
+        from scipy.sparse.linalg import splu
+
+        m, s = self.model, self.sim.state
+        wanted = [c for c in m.constraints if c.name in ("pins", "prescribed_motion")]
+        if not wanted:
+            return {}
+        if getattr(self, "_gg_model", None) is not m:
+            self._gg, self._gg_model = splu((m.G @ m.G.T).tocsc()), m
+        lam = self._gg.solve(np.asarray(m.G @ (-m.force(s.q, s.v, s.t))))
+        out, row = {}, 0
+        for c in m.constraints:
+            n = c.G.shape[0]
+            if c in wanted:
+                out[c.name] = lam[row:row + n].sum(axis=0)
+            row += n
         return out
 
     def yarn_fields(self) -> dict:

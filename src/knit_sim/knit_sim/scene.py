@@ -18,6 +18,7 @@ A scene is YAML with these top-level keys (all SI units; anything else is an err
       duration: 10.0                # s of simulated time; 0 = until stopped
       output_rate: 30.0             # Hz of published yarn states
       real_time_factor: 1.0         # sim seconds per wall second; 0 = as fast as possible
+      reaction_forces: false        # report the force of pins / prescribed motion on the fabric (N)
 
 Validation here is structural (keys, types, ranges of `run`, effect and integrator names against the registries
 passed in); each module validates its own parameters when the model is built and its errors are re-raised naming
@@ -34,7 +35,7 @@ import yaml
 
 DEFAULT_SCENE = "hanging_swatch"
 _TOP = {"name", "description", "pattern", "geometry", "material", "effects", "integrator", "run"}
-_RUN = {"duration": 10.0, "output_rate": 30.0, "real_time_factor": 1.0}
+_RUN = {"duration": 10.0, "output_rate": 30.0, "real_time_factor": 1.0, "reaction_forces": False}
 MAX_SCENE_BYTES = 256 * 1024
 
 
@@ -67,6 +68,7 @@ class Scene:
     output_rate: float                # Hz
     real_time_factor: float           # 0 = as fast as possible
     description: str = ""
+    reaction_forces: bool = False     # report clamp reaction forces in the diagnostics
 
     def effect(self, name: str) -> EffectSpec | None:
         return next((e for e in self.effects if e.name == name), None)
@@ -159,7 +161,12 @@ def parse_scene(raw: str | bytes, *, source: str = "<text>", effect_names=None, 
     run = {**_RUN, **mapping("run")}
     for k in set(run) - set(_RUN):
         raise SceneError(f"unknown key (allowed: {sorted(_RUN)})", source=source, key=f"run.{k}")
+    if not isinstance(run["reaction_forces"], bool):
+        raise SceneError(f"must be true or false, got {run['reaction_forces']!r}", source=source,
+                         key="run.reaction_forces")
     for k, v in run.items():
+        if k == "reaction_forces":
+            continue
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0:
             raise SceneError(f"must be a finite number >= 0, got {v!r}", source=source, key=f"run.{k}")
     if run["output_rate"] <= 0:
@@ -169,7 +176,8 @@ def parse_scene(raw: str | bytes, *, source: str = "<text>", effect_names=None, 
     return Scene(name=name, source=source, pattern=pattern, geometry=mapping("geometry"),
                  material=mapping("material"), effects=tuple(effects), integrator=integrator,
                  duration=float(run["duration"]), output_rate=float(run["output_rate"]),
-                 real_time_factor=float(run["real_time_factor"]), description=str(doc.get("description") or ""))
+                 real_time_factor=float(run["real_time_factor"]), description=str(doc.get("description") or ""),
+                 reaction_forces=run["reaction_forces"])
 
 
 def node_parameters(scene: Scene) -> dict:

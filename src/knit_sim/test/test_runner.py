@@ -109,3 +109,17 @@ def test_rest_input_rejects_mismatches():
     f["yarns"]["points"] = f["yarns"]["points"][:-1]
     with pytest.raises(ValueError, match="points"):
         RestInput.from_fields(f)
+
+
+def test_reaction_force_of_the_pins_carries_the_weight_once_settled():
+    scene = parse_scene(TINY.replace("  - stretching\n", "  - stretching\n  - bending\n"
+                                     "  - damping: {relaxation_time: 1.0e-3}\n  - air_drag: {rate: 20.0}\n")
+                        .replace("duration: 0.05", "duration: 0, reaction_forces: true"))
+    runner = SimRunner(scene)
+    runner.load_rest(fields("gggg\ngggg\ngggg\n"))
+    runner.advance(1.5)
+    weight = runner.model.mass.total * 9.81
+    f = runner.reaction_forces()["pins"]
+    assert f[1] == pytest.approx(weight, rel=0.02) and abs(f[0]) < 0.02 * weight and abs(f[2]) < 0.02 * weight
+    d = runner.diagnostics()
+    assert d["reaction_names"] == ["pins"] and d["reaction_force"][1] == pytest.approx(f[1])

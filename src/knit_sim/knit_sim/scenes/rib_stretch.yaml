@@ -27,3 +27,4 @@ run:
   duration: 2.0
   output_rate: 30.0
   real_time_factor: 1.0
+  reaction_forces: true         # force-extension: the pull on the fabric, N
