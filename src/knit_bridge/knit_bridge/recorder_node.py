@@ -12,14 +12,13 @@ bag_recover.py for recovering a SIGKILLed bag.
 from __future__ import annotations
 
 import re
-import sys
 import time
 from datetime import datetime, timezone
 
-import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from knit_ros.node import run
 
 from . import bagformat, msgdefs
 from .bag_writer import BagWriter
@@ -122,18 +121,7 @@ class RecorderNode(Node):
 
 
 def main(argv=None):
-    rclpy.init(args=sys.argv if argv is None else argv)
-    node = None
-    try:
-        node = RecorderNode()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.close()
-            node.destroy_node()
-        rclpy.try_shutdown()
+    return run(RecorderNode, argv)
 
 
 if __name__ == '__main__':

@@ -11,12 +11,11 @@ viewer's status log and published on /knit/status; the node keeps running.
 """
 from __future__ import annotations
 
-import sys
 
-import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from knit_ros.node import run
 
 from . import rrd_build, rrd_sinks
 from .msgtypes import message_class
@@ -87,18 +86,7 @@ class RerunBridgeNode(Node):
 
 
 def main(argv=None):
-    rclpy.init(args=sys.argv if argv is None else argv)
-    node = None
-    try:
-        node = RerunBridgeNode()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.close()
-            node.destroy_node()
-        rclpy.try_shutdown()
+    return run(RerunBridgeNode, argv)
 
 
 if __name__ == '__main__':
