@@ -190,9 +190,10 @@ def blueprint(bbox=None) -> rrb.Blueprint:
                 rrb.TimeSeriesView(name='energy (J)', origin='/stats/energy'),
                 rrb.TimeSeriesView(name='constraint residual (m)', origin='/stats/residual'),
                 rrb.TimeSeriesView(name='performance', origin='/stats/perf'),
+                rrb.TimeSeriesView(name='wall time per step by effect (s)', origin='/stats/cost'),
                 rrb.TimeSeriesView(name='reaction force (N), displacement (m)', origin='/stats/force'),
                 rrb.TextLogView(name='status', origin='/status'),
-                row_shares=[3, 2, 2, 2, 2]),
+                row_shares=[3, 2, 2, 2, 2, 2]),
             column_shares=[3, 2]),
         rrb.TimePanel(timeline='sim_time'),
         collapse_panels=True)
@@ -353,6 +354,10 @@ class SceneLogger:
         self._stamp()
         for name, e in zip(names, energy):
             self.rec.log(f'/stats/energy/{entity_name(name)}', rr.Scalars(float(e)))
+        cost = _np(msg.effect_time, np.float64)
+        if len(cost) == len(names):  # what each effect (and the solver) costs per step, s
+            for name, c in zip(names, cost):
+                self.rec.log(f'/stats/cost/{entity_name(name)}', rr.Scalars(float(c)))
         self.rec.log('/stats/energy/kinetic', rr.Scalars(float(msg.kinetic_energy)))
         self.rec.log('/stats/residual/constraint', rr.Scalars(float(msg.constraint_residual)))
         self.rec.log('/stats/perf/real_time_factor', rr.Scalars(float(msg.real_time_factor)))
