@@ -1,7 +1,7 @@
 """Default scene (20x20 jersey, continuous yarn) on the real rest state: real-time factor and RMS position error.
 
 Usage: tools/run.sh python bench/bench_default_scene.py [--T 1.0] [--ref-dt 0.005] [--scene hanging_swatch]
-The error is measured against a run of the same scene with a small step (the baseline, in the same run):
+The error is measured against a run of the same scene with a small step and Newton converged to 1e-9 m\n(the baseline, in the same run):
 RMS over control points of |q - q_ref| at time T, as a percentage of the RMS displacement |q_ref - q_rest|.
 """
 import argparse
@@ -16,10 +16,12 @@ from knit_sim.runner import SimRunner
 from knit_sim.scene import load_scene, parse_scene
 
 
-def run(scene_doc, dt, T, fields):
+def run(scene_doc, dt, T, fields, converged=False):
     doc = yaml.safe_load(yaml.safe_dump(scene_doc))
     if dt:
         doc["integrator"]["dt"] = dt
+    if converged:  # the reference: Newton run to 1 nm, so the error measured is the scene's, not the reference's
+        doc["integrator"].update(newton_tol=1e-9, max_newton=100)
     runner = SimRunner(parse_scene(yaml.safe_dump(doc)))
     t0 = time.perf_counter()
     runner.load_rest(fields)
@@ -27,7 +29,9 @@ def run(scene_doc, dt, T, fields):
     t0 = time.perf_counter()
     done = 0.0
     while done < T - 1e-12:  # chunks as the sim node does, with progress
-        chunk = min(0.25, T - done)
+        # chunks as the sim node paces: whole multiples of dt (a short step would refactorize)
+        dt_ = runner.sim.dt
+        chunk = min(dt_ * max(1, round(0.25 / dt_)), T - done)
         runner.advance(chunk)
         done += chunk
         print(f"  dt={runner.sim.dt:g}: t={done:.2f} s ({time.perf_counter() - t0:.1f} s wall)", flush=True)
@@ -40,7 +44,7 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--scene", default="hanging_swatch")
     ap.add_argument("--T", type=float, default=1.0, help="simulated seconds")
-    ap.add_argument("--ref-dt", type=float, default=0.005)
+    ap.add_argument("--ref-dt", type=float, default=0.01)
     args = ap.parse_args()
     scene = load_scene(args.scene)
     doc = yaml.safe_load(open(scene.source))
@@ -48,8 +52,8 @@ def main():
                                               kg.GeometryParams(**scene.geometry)))
     print(f"scene {scene.name}: dt {scene.integrator.get('dt')} s, {args.T} s simulated")
     q, rest, build, wall, nfact, timers = run(doc, None, args.T, fields)
-    print(f"reference dt {args.ref_dt} s:")
-    q_ref, _, _, wall_ref, _, _ = run(doc, args.ref_dt, args.T, fields)
+    print(f"reference dt {args.ref_dt} s, Newton to 1e-9 m:")
+    q_ref, _, _, wall_ref, _, _ = run(doc, args.ref_dt, args.T, fields, converged=True)
     disp = np.sqrt(np.mean(np.sum((q_ref - rest) ** 2, axis=1)))
     err = np.sqrt(np.mean(np.sum((q - q_ref) ** 2, axis=1)))
     fact = timers.get("factorization", 0.0)

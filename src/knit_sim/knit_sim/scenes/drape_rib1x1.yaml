@@ -18,11 +18,12 @@ effects:
   - orientation_springs
   - pins: {select: top_row}
 integrator:
-  name: implicit_euler
-  dt: 0.04                      # s
+  name: bdf2                    # second order; a constant dt factorizes the Jacobian once
+  dt: 0.05                      # s
   newton_tol: 1.0e-6            # m, mass-weighted RMS Newton increment accepted as converged
   max_newton: 6
   slow_ratio: 0.95              # refactor the Jacobian only when Newton nearly stalls (a factorization ~0.5 s)
+  robust_rest_jacobian: true    # stiffer bending in the fixed Jacobian: Newton converges on tight loops
 run:
   duration: 10.0
   output_rate: 30.0
