@@ -55,7 +55,8 @@ def main():
         probe.subscribe(Topology, TOPOLOGY, LATCHED)
         probe.subscribe(RestState, REST_STATE, LATCHED)
         probe.subscribe(YarnState, YARN_STATE, STREAM)
-        probe.wait_for(lambda: probe.messages(YARN_STATE), 120, "first yarn state")
+        probe.wait_for(lambda: probe.messages(YARN_STATE) and probe.messages(REST_STATE) and probe.messages(TOPOLOGY),
+                       120, "first topology, rest state and yarn state")
         arrival = {}
         for topic in (TOPOLOGY, REST_STATE, YARN_STATE):  # record arrival times of every message
             probe.node.create_subscription({TOPOLOGY: Topology, REST_STATE: RestState, YARN_STATE: YarnState}[topic],

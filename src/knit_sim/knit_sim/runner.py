@@ -215,9 +215,18 @@ class SimRunner:
                 v[new_idx] = self.sim.state.v[old_idx]
                 free = np.ones(model.n_points, bool)
                 free[new_idx] = False
+                fresh = np.flatnonzero(free)
+                if fresh.size:
+                    # Fresh points move with their nearest kept neighbour (in the rest state), so new rows start
+                    # unstrained against the sagged fabric; the constraint correction below is then small.
+                    from scipy.spatial import cKDTree
+                    _, nn = cKDTree(rest.points[new_idx]).query(rest.points[fresh])
+                    q[fresh] = rest.points[fresh] + (q[new_idx] - rest.points[new_idx])[nn]
+                    v[fresh] = v[new_idx][nn]
                 # Kept points meet fresh ones at rest: make the state admissible by moving only the fresh ones.
                 q = _admissible(model, q, free, self.sim.state.t)
-                state = State(q, v, self.sim.state.t)
+                state = State(q, v, self.sim.state.t, **self._carried_history(rest, new_idx, old_idx, q, fresh,
+                                                                               nn if fresh.size else None))
             else:
                 state = State(state.q, state.v, self.sim.state.t)
         self.model, self.rest = model, rest
@@ -225,6 +234,19 @@ class SimRunner:
         self.failed = ""
         self._reset_window()
         return carried
+
+    def _carried_history(self, rest, new_idx, old_idx, q, fresh, nn) -> dict:
+        """Multistep history (BDF2's previous step) for the new model, carried like the positions: an
+        extrapolated start from a loaded state would use the unconstrained acceleration and fail."""
+        old = self.sim.state
+        if old.prev_q is None or old.prev_dt is None:
+            return {}
+        prev_q, prev_v = q.copy(), np.zeros_like(q)
+        prev_q[new_idx], prev_v[new_idx] = old.prev_q[old_idx], old.prev_v[old_idx]
+        if fresh.size:  # fresh points: the step their nearest kept neighbour made
+            step = (q[new_idx] - prev_q[new_idx])[nn]
+            prev_q[fresh], prev_v[fresh] = q[fresh] - step, prev_v[new_idx][nn]
+        return {"prev_q": prev_q, "prev_v": prev_v, "prev_dt": old.prev_dt}
 
     def reset(self):
         if self.model is not None:

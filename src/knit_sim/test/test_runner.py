@@ -123,3 +123,15 @@ def test_reaction_force_of_the_pins_carries_the_weight_once_settled():
     assert f[1] == pytest.approx(weight, rel=0.02) and abs(f[0]) < 0.02 * weight and abs(f[2]) < 0.02 * weight
     d = runner.diagnostics()
     assert d["reaction_names"] == ["pins"] and d["reaction_force"][1] == pytest.approx(f[1])
+
+
+def test_bdf2_keeps_stepping_after_an_edit_of_a_sagged_fabric():
+    # The default scene (BDF2) on a small swatch. BDF2 needs a previous step; after an edit it is carried over
+    # (an extrapolated start from a loaded state used the unconstrained acceleration and could not converge).
+    runner = SimRunner(load_scene("hanging_swatch"))
+    runner.load_rest(fields("gggggg\n" * 6))
+    runner.advance(0.3)
+    before = runner.sim.rejections
+    assert runner.load_rest(fields("gggggg\n" * 7)) > 0
+    runner.advance(0.3)  # raises SimulationError if the steps fail down to the floor
+    assert before == 0 and runner.sim.rejections == 0 and runner.sim.state.t == pytest.approx(0.6)
