@@ -13,16 +13,13 @@ import numpy as np
 
 from .errors import KnitSimError, ModelError, SimulationError
 from .integrators import Simulator
+from .interop import BINDING_FIELDS, SPRING_FIELDS
 from .material import Material, Yarn
 from .model import INTEGRATORS, IntegratorOptions, Model, State
 from .scene import Scene, SceneError
 
 # Effects whose arrays come from the rest state's Bindings (the scene only tunes them).
-_FROM_BINDINGS = {
-    "bindings": ("row_offsets", "point_index", "weight"),
-    "orientation_springs": ("spring_offsets", "spring_point_index", "spring_weight", "spring_rest_length",
-                            "spring_stiffness"),
-}
+_FROM_BINDINGS = {"bindings": BINDING_FIELDS, "orientation_springs": SPRING_FIELDS}
 # Effects that act on control points chosen with `select` (or explicit `points`).
 _SELECTS = {"pins", "prescribed_motion", "load"}
 _INTEGRATOR_KEYS = {"name", "dt"} | set(IntegratorOptions.__dataclass_fields__)
@@ -109,9 +106,7 @@ def build_model(rest: RestInput, scene: Scene) -> tuple[Model, dict]:
              for a, b, t, r, ld in zip(rest.point_offsets[:-1], rest.point_offsets[1:], rest.tension,
                                        rest.radius, rest.linear_density)]
     try:
-        material = Material(**scene.material)
-    except TypeError as exc:
-        raise SceneError(f"bad material key: {exc}", source=scene.source, key="material") from None
+        material = Material.from_dict(scene.material)
     except KnitSimError as exc:
         raise SceneError(str(exc), source=scene.source, key="material") from None
     specs = []
@@ -195,6 +190,8 @@ class SimRunner:
         self.rest: RestInput | None = None
         self.paused = False
         self.failed: str = ""
+        self._debt = 0.0          # sim time owed by advance_paced, less than one step (s)
+        self._gg = None           # (model, splu of G G^T) for reaction forces
         self._window = {"sim": 0.0, "wall": 0.0, "steps": 0, "timers": {}}
 
     # -- model lifecycle ---------------------------------------------------------------------------------------
@@ -231,7 +228,7 @@ class SimRunner:
                 state = State(state.q, state.v, self.sim.state.t)
         self.model, self.rest = model, rest
         self.sim = Simulator(model, state, dt=meta["dt"])
-        self.failed = ""
+        self.failed, self._debt = "", 0.0
         self._reset_window()
         return carried
 
@@ -251,7 +248,7 @@ class SimRunner:
     def reset(self):
         if self.model is not None:
             self.sim = Simulator(self.model, self.model.initial_state(), dt=self.sim.dt)
-            self.failed = ""
+            self.failed, self._debt = "", 0.0
             self._reset_window()
 
     @property
@@ -291,7 +288,7 @@ class SimRunner:
         the implicit integrators' factorized Jacobian valid (a short last step would refactorize every call)."""
         if not self.ready or self.failed:
             return self.sim.state if self.ready else None
-        self._debt = getattr(self, "_debt", 0.0) + sim_seconds
+        self._debt += sim_seconds
         n = int(self._debt / self.sim.dt + 1e-9)
         if n:
             self._debt -= n * self.sim.dt
@@ -346,9 +343,9 @@ class SimRunner:
         wanted = [c for c in m.constraints if c.name in ("pins", "prescribed_motion")]
         if not wanted:
             return {}
-        if getattr(self, "_gg_model", None) is not m:
-            self._gg, self._gg_model = splu((m.G @ m.G.T).tocsc()), m
-        lam = self._gg.solve(np.asarray(m.G @ (-m.force(s.q, s.v, s.t))))
+        if self._gg is None or self._gg[0] is not m:
+            self._gg = (m, splu((m.G @ m.G.T).tocsc()))
+        lam = self._gg[1].solve(np.asarray(m.G @ (-m.force(s.q, s.v, s.t))))
         out, row = {}, 0
         for c in m.constraints:
             n = c.G.shape[0]

@@ -24,12 +24,13 @@ class SimNode(Node):
         self.declare_parameter("scene", "")               # scene file or built-in name ("" = embedded default)
         self.declare_parameter("real_time_factor", -1.0)  # overrides the scene's when >= 0 (0 = as fast as possible)
         self.status = StatusReporter(self)
+        self._last_rest = None  # message fields of the last good rest state (rebuilt on a scene change)
         self.scene = load_scene(None)  # the embedded default until the `scene` parameter names a good one
         self.runner = SimRunner(self.scene)
+        self.period = 1.0 / self.scene.output_rate  # s; _set_scene updates it for a good scene
         self._rtf_override = float(self.get_parameter("real_time_factor").value)
         self._set_scene(self.get_parameter("scene").value)
         self.add_on_set_parameters_callback(self._on_params)
-        self.period = 1.0 / self.scene.output_rate
         self.pub_state = self.create_publisher(YarnState, YARN_STATE, STREAM)
         self.pub_diag = self.create_publisher(SimDiagnostics, SIM_DIAGNOSTICS, STREAM)
         self.pub_clock = self.create_publisher(Clock, "/clock", 10)
