@@ -17,6 +17,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from .assembly import SparseAssembler, block_pattern, scatter_points
+from .bending import Bending
 from .errors import MaterialError, ModelError
 
 
@@ -27,15 +28,15 @@ class StepContext:
     v: Optional[np.ndarray] = None        # explicit velocities (N,3)
     alpha: Optional[np.ndarray] = None    # implicit: v(q) = (q - alpha) / h_e
     h_e: float = 1.0
-    robust: bool = False                  # Jacobians: prefer stiffer, safer iteration matrices
+    aux: Optional[dict] = None            # per-effect state at the start of the step (State.aux)
 
     @staticmethod
-    def explicit(t, v):
-        return StepContext(float(t), False, v, None, 1.0)
+    def explicit(t, v, aux=None):
+        return StepContext(float(t), False, v, None, 1.0, aux)
 
     @staticmethod
-    def implicit_step(t, alpha, h_e):
-        return StepContext(float(t), True, None, alpha, float(h_e))
+    def implicit_step(t, alpha, h_e, aux=None):
+        return StepContext(float(t), True, None, alpha, float(h_e), aux)
 
     def velocity(self, q):
         return (q - self.alpha) / self.h_e if self.implicit else self.v
@@ -117,21 +118,25 @@ def _tangent_hessian_blocks(W1, Ha):
 class Stretching(_SegmentEffect):
     """Green-Lagrange stretching: eps = (|p'|^2 - |p0'|^2) / (2 |p0'|^2) at every Gauss point,
     E = sum 0.5 EA eps^2 dl (dl = rest arc length of the Gauss point). Quartic in q; exact for finite
-    displacements and rotation invariant. scale multiplies EA (e.g. to soften for relaxation)."""
+    displacements and rotation invariant. scale multiplies EA (e.g. to soften for relaxation).
+    gauss: Gauss points per segment for this energy (default 4, as the mass matrix). Fewer points soften the
+    locking of nearly inextensible yarn but 2 points leave hourglass modes (measured: BDF2's convergence order
+    drops to 1 at coarse steps), so the default stays at 4."""
 
     name = "stretching"
 
-    def __init__(self, model, scale: float = 1.0):
+    def __init__(self, model, scale: float = 1.0, gauss: int = 4):
         super().__init__(model)
         scale = _nonneg(self.name, "scale", scale)
-        d = self.disc
-        self.EAdl = (scale * model.EA)[:, None] * d.dl          # (S,G) N m
-        a0 = d.tangent(d.rest_q)
+        from .model import SegmentQuadrature
+        self.quad = qd = SegmentQuadrature.of(self.disc, gauss)
+        self.EAdl = (scale * model.EA)[:, None] * qd.dl          # (S,G) N m
+        a0 = qd.tangent(self.disc.rest_q)
         self.a0sq = np.einsum("sgd,sgd->sg", a0, a0)               # same arithmetic as strain(): eps(rest) = 0
         self.kS = self.EAdl / self.a0sq                            # (S,G) N m / (m/param)^2
 
     def strain(self, q):
-        a = self.disc.tangent(q)
+        a = self.quad.tangent(q)
         return a, 0.5 * (np.einsum("sgd,sgd->sg", a, a) - self.a0sq) / self.a0sq
 
     def energy(self, q, t=0.0):
@@ -140,7 +145,7 @@ class Stretching(_SegmentEffect):
 
     def evaluate(self, q, ctx, F):
         a, eps = self.strain(q)
-        F -= self.disc.scatter(self.disc.W1, (self.kS * eps)[..., None] * a)
+        F -= self.quad.scatter(self.quad.W1, (self.kS * eps)[..., None] * a, self.model.n_points)
         return 0.5 * float(np.sum(self.EAdl * eps * eps))
 
     def hessian(self, q, ctx, psd=False):
@@ -148,7 +153,7 @@ class Stretching(_SegmentEffect):
         e = np.maximum(eps, 0.0) if psd else eps
         Ha = self.kS[..., None, None] * (np.einsum("sgi,sgj->sgij", a, a) / self.a0sq[..., None, None]
                                          + e[..., None, None] * np.eye(3))
-        return self._assemble(_tangent_hessian_blocks(self.disc.W1, Ha))
+        return self._assemble(_tangent_hessian_blocks(self.quad.W1, Ha))
 
 
 class Damping(_SegmentEffect):
@@ -197,233 +202,6 @@ class Damping(_SegmentEffect):
         return self._assemble(_tangent_hessian_blocks(self.disc.W1, Ha))
 
 
-def _skew(v):
-    z = np.zeros(v.shape[:-1])
-    return np.stack([np.stack([z, -v[..., 2], v[..., 1]], -1),
-                     np.stack([v[..., 2], z, -v[..., 0]], -1),
-                     np.stack([-v[..., 1], v[..., 0], z], -1)], -2)
-
-
-class Bending(_SegmentEffect):
-    """Bending E = sum 0.5 EI (kappa - kappa0)^2 dl with the geometric (unsigned) Frenet curvature
-    kappa = |p' x p''| / |p'|^3 at each Gauss point. Why this measure: it is exact for finite rotations,
-    independent of the parametrization speed and needs no material frame (there is no twist DoF); where the
-    rest yarn is straight (kappa0 = 0) the energy is the smooth 0.5 EI |p' x p''|^2 / |p'|^6. Limitation:
-    it penalizes the curvature magnitude, not the direction of the curvature plane (bindings and
-    orientation springs hold the loops' orientation)."""
-
-    name = "bending"
-
-    def __init__(self, model, scale: float = 1.0, jacobian: str = "projected", iso_above: float = np.inf):
-        super().__init__(model)
-        scale = _nonneg(self.name, "scale", scale)
-        if jacobian not in ("projected", "isotropic"):
-            raise ModelError(f"bending: jacobian must be 'projected' or 'isotropic', got {jacobian!r}")
-        self.jacobian = jacobian
-        self.iso_above = float(iso_above)
-        d = self.disc
-        self.kB = (scale * model.EI)[:, None] * d.dl                         # (S,G) EI * dl, N m^3
-        # same arithmetic as _terms, so the rest state is stationary to the last bit
-        a0, b0 = self._ab(d.rest_q)
-        A = np.einsum("sgd,sgd->sg", a0, a0)
-        Bq = np.einsum("sgd,sgd->sg", b0, b0)
-        ab = np.einsum("sgd,sgd->sg", a0, b0)
-        k0 = np.sqrt(np.maximum(A * Bq - ab * ab, 0.0)) / (A * np.sqrt(A))
-        # straight at rest (up to round-off): use the smooth kappa^2 form there
-        self.kappa0 = np.where(k0 * d.a0n < 1e-9, 0.0, k0)
-
-    def curvature(self, q):
-        a, b = self.disc.tangent(q), self.disc.second(q)
-        return np.linalg.norm(np.cross(a, b), axis=-1) / np.linalg.norm(a, axis=-1) ** 3
-
-    def _ab(self, q):
-        G = self.disc.n_gauss
-        ab = self.disc._gather(q, self.disc.W12)      # (S, 2G, 3): p' then p''
-        return ab[:, :G], ab[:, G:]
-
-    def _terms(self, q, order):
-        a, b = self._ab(q)
-        A = np.einsum("sgd,sgd->sg", a, a)
-        B = np.einsum("sgd,sgd->sg", b, b)
-        ab = np.einsum("sgd,sgd->sg", a, b)
-        C = np.maximum(A * B - ab * ab, 0.0)
-        k0 = self.kappa0
-        A15 = A * np.sqrt(A)
-        # sqrt(C) only enters multiplied by kappa0; where the rest is straight use a dummy 1 (no 0 * inf)
-        sC = np.where(k0 > 0, np.sqrt(np.maximum(C, (1e-9 * k0) ** 2 * A ** 3)), 1.0)
-        kap = sC / A15
-        iA3 = 1.0 / (A15 * A15)
-        T1 = C * iA3
-        e = 0.5 * self.kB * (T1 - 2 * k0 * kap + k0 * k0)
-        if order == 0:
-            return e
-        # grad of e wrt a and b is a combination of a and b with scalar fields (cheap):
-        # ga = g (s1 Ca + s2 Aa), gb = g s1 Cb, Ca = 2(B a - ab b), Cb = 2(A b - ab a), Aa = 2a
-        # written with (1 - kappa0/kappa) and (kappa - kappa0) so the rest state cancels without round-off
-        g = 0.5 * self.kB
-        ratio = np.where(k0 > 0, k0 / kap, 0.0)
-        kt = np.where(k0 > 0, kap, np.sqrt(C) / A15)
-        s1 = g * iA3 * (1.0 - ratio)
-        s2 = -3.0 * g * kt * (kt - k0) / A
-        ga = (2 * (s1 * B + s2))[..., None] * a - (2 * s1 * ab)[..., None] * b
-        gb = (2 * s1 * A)[..., None] * b - (2 * s1 * ab)[..., None] * a
-        if order == 1:
-            return e, a, b, ga, gb
-        Ca = 2 * (B[..., None] * a - ab[..., None] * b)
-        Cb = 2 * (A[..., None] * b - ab[..., None] * a)
-        Aa = 2 * a
-        return e, a, b, A, B, ab, C, sC, kap, Ca, Cb, Aa, ga, gb
-
-    def energy(self, q, t=0.0):
-        return float(np.sum(self._terms(q, 0)))
-
-    def evaluate(self, q, ctx, F):
-        e, a, b, ga, gb = self._terms(q, 1)
-        d = self.disc
-        per = np.matmul(d.W12T, np.concatenate([ga, gb], axis=1))
-        F -= scatter_points(d.seg_idx, per, self.model.n_points)
-        return float(np.sum(e))
-
-    def hessian(self, q, ctx, psd=False):
-        d = self.disc
-        if psd:
-            Haa, Hab, Hbb = self._gn_hessian(q, ctx.robust)
-        else:
-            Haa, Hab, Hbb = self._exact_hessian(q)
-        W1, W2 = d.W1, d.W2
-        blocks = (np.einsum("sgk,sgl,sgij->sklij", W1, W1, Haa, optimize=True)
-                  + np.einsum("sgk,sgl,sgij->sklij", W1, W2, Hab, optimize=True)
-                  + np.einsum("sgk,sgl,sgji->sklij", W2, W1, Hab, optimize=True)
-                  + np.einsum("sgk,sgl,sgij->sklij", W2, W2, Hbb, optimize=True))
-        return self._assemble(blocks)
-
-    def _exact_hessian(self, q):
-        e, a, b, A, B, ab, C, sC, kap, Ca, Cb, Aa, ga, gb = self._terms(q, 2)
-        k0 = self.kappa0
-        I = np.eye(3)
-        out = lambda x, y: np.einsum("sgi,sgj->sgij", x, y)
-        x = lambda s: s[..., None, None]
-        Caa = 2 * x(B) * I - 2 * out(b, b)
-        Cbb = 2 * x(A) * I - 2 * out(a, a)
-        Cab = 4 * out(a, b) - 2 * out(b, a) - 2 * x(ab) * I
-        Aaa = 2 * I
-        A3, A4, A5 = A ** 3, A ** 4, A ** 5
-        T1aa = Caa / x(A3) - 3 / x(A4) * (out(Ca, Aa) + out(Aa, Ca)) + x(12 * C / A5) * out(Aa, Aa) \
-            - x(3 * C / A4) * Aaa
-        T1ab = Cab / x(A3) - 3 / x(A4) * out(Aa, Cb)
-        T1bb = Cbb / x(A3)
-        kC = 1.0 / (2 * sC * A ** 1.5)
-        kA = -1.5 * kap / A
-        kCC = -1.0 / (4 * sC ** 3 * A ** 1.5)
-        kCA = -0.75 / (sC * A ** 2.5)
-        kAA = 3.75 * kap / A ** 2
-        Kaa = x(kCC) * out(Ca, Ca) + x(kCA) * (out(Ca, Aa) + out(Aa, Ca)) + x(kAA) * out(Aa, Aa) \
-            + x(kC) * Caa + x(kA) * Aaa
-        Kab = x(kCC) * out(Ca, Cb) + x(kCA) * out(Aa, Cb) + x(kC) * Cab
-        Kbb = x(kCC) * out(Cb, Cb) + x(kC) * Cbb
-        g = x(0.5 * self.kB)
-        m = x(2 * k0)   # zero where straight at rest: those terms vanish exactly
-        return g * (T1aa - m * Kaa), g * (T1ab - m * Kab), g * (T1bb - m * Kbb)
-
-    def _gn_hessian(self, q, ctx_robust=False):
-        """PSD Gauss-Newton Hessian of 0.5 kB (|u| - k0)^2 with u = (a x b) / |a|^3 (drops d2u)."""
-        d = self.disc
-        a, b = self._ab(q)
-        A = np.einsum("sgd,sgd->sg", a, a)
-        c = np.cross(a, b)
-        u = c / A[..., None] ** 1.5
-        nu = np.linalg.norm(u, axis=-1)
-        uh = u / np.maximum(nu, 1e-300)[..., None]
-        Ju_a = -_skew(b) / A[..., None, None] ** 1.5 - 3 * np.einsum("sgi,sgj->sgij", c, a) / A[..., None, None] ** 2.5
-        Ju_b = _skew(a) / A[..., None, None] ** 1.5
-        if self.jacobian == "isotropic":
-            # Gauss-Newton Hessian of 0.5 kB |u - u0|^2 (isotropic in u): stiffer than the energy, which is flat
-            # to second order when the curvature plane turns (no twist DoF); damps Newton steps in those modes
-            fac = np.ones_like(nu)
-        else:
-            # PSD projection of the exact Hessian; where the rest is nearly straight (< 0.05 rad turned per
-            # segment) the energy is ~0.5 kB kappa^2 as soon as |u| exceeds the tiny kappa0, so use the
-            # isotropic stiffness there (the projected one is nearly null and Newton steps explode)
-            turn = self.kappa0 * np.sqrt(A)
-            iso = 0.0 if ctx_robust else self.iso_above
-            fac = np.where((turn > 0.05) & (turn < iso),
-                           np.maximum(0.0, 1 - self.kappa0 / np.maximum(nu, 1e-300)), 1.0)
-        Hu = self.kB[..., None, None] * (np.einsum("sgi,sgj->sgij", uh, uh) * (1 - fac)[..., None, None]
-                                         + fac[..., None, None] * np.eye(3))
-        Haa = np.einsum("sgki,sgkl,sglj->sgij", Ju_a, Hu, Ju_a, optimize=True)
-        Hab = np.einsum("sgki,sgkl,sglj->sgij", Ju_a, Hu, Ju_b, optimize=True)
-        Hbb = np.einsum("sgki,sgkl,sglj->sgij", Ju_b, Hu, Ju_b, optimize=True)
-        return Haa, Hab, Hbb
-
-
-class ShapeMatching(_SegmentEffect):
-    """Bend-and-twist regularization on the control polygon: per segment s (4 control points),
-    E_s = 0.5 k_s min_{R in SO(3), c} sum_k |q_k - c - R y_k|^2, y_k the centred rest points (shape matching /
-    as-rigid-as-possible). Rotation and translation invariant by construction, zero at rest, and it resists every
-    non-rigid change of the local shape - in particular the curvature plane turning and the end control points
-    flapping, which the Frenet-curvature bending energy does not see. R is the Kabsch rotation (batched 3x3
-    SVD); by the envelope theorem the gradient is exactly k_s (x_k - R y_k) (x centred). The Hessian returned
-    is the frozen-rotation one, k_s (I_4 - 11^T/4) (x) I_3: constant, PSD, an upper bound of the exact Hessian
-    in the rotation directions; the implicit integrators use it as the iteration matrix.
-    k_s = scale * EI_s / L_s^3 (N/m), L_s the rest chord of the segment's control polygon."""
-
-    name = "shape_matching"
-
-    def __init__(self, model, scale: float = 1.0):
-        super().__init__(model)
-        scale = _nonneg(self.name, "scale", scale)
-        d = self.disc
-        P0 = d.rest_q[d.seg_idx]                                      # (S,4,3)
-        self.Y = P0 - P0.mean(axis=1, keepdims=True)
-        L = np.linalg.norm(np.diff(P0, axis=1), axis=-1).sum(axis=1)   # polygon length (m)
-        L = np.maximum(L, 1e-12)
-        self.k = scale * model.EI / L ** 3                             # (S,) N/m
-        self._rest_H = None
-
-    def _residual(self, q):
-        X = q[self.disc.seg_idx]
-        X = X - X.mean(axis=1, keepdims=True)
-        A = np.einsum("ski,skj->sij", X, self.Y)                       # (S,3,3) cross-covariance
-        U, _, Vt = np.linalg.svd(A)
-        det = np.linalg.det(np.matmul(U, Vt))
-        U = U.copy()
-        U[:, :, 2] *= np.where(det < 0, -1.0, 1.0)[:, None]
-        R = np.matmul(U, Vt)
-        return X - np.einsum("sij,skj->ski", R, self.Y)                # (S,4,3)
-
-    def energy(self, q, t=0.0):
-        D = self._residual(q)
-        return 0.5 * float(np.sum(self.k[:, None, None] * D * D))
-
-    def evaluate(self, q, ctx, F):
-        D = self._residual(q)
-        F -= scatter_points(self.disc.seg_idx, self.k[:, None, None] * D, self.model.n_points)
-        return 0.5 * float(np.sum(self.k[:, None, None] * D * D))
-
-    def _blocks(self, X):
-        """k_s times the projector onto the complement of the rigid motions of the centred points X (S,4,3):
-        the exact Hessian at the rest shape (zero residual). Elsewhere it is a PSD iteration matrix that drops
-        the residual-dependent terms. Rigid motions get no stiffness, so the fabric's global bending (local
-        rotations of segments) is not stiffened."""
-        S = X.shape[0]
-        I3 = np.eye(3)
-        T = np.broadcast_to(np.tile(I3, (4, 1)) / 2.0, (S, 12, 3))                   # orthonormal translations
-        W = np.zeros((S, 12, 3))
-        for a in range(3):
-            W[:, :, a] = np.cross(I3[a], X).reshape(S, 12)                           # omega_a x x_k
-        Qw, Rw = np.linalg.qr(W)
-        keep = np.abs(np.einsum("sii->si", Rw)) > 1e-9 * np.linalg.norm(X.reshape(S, 12), axis=1)[:, None]
-        Qw = Qw * keep[:, None, :]                                                     # collinear: 2 rotations
-        Pm = np.eye(12) - np.matmul(T, np.swapaxes(T, 1, 2)) - np.matmul(Qw, np.swapaxes(Qw, 1, 2))
-        Pm = self.k[:, None, None] * Pm
-        return Pm.reshape(S, 4, 3, 4, 3).transpose(0, 1, 3, 2, 4)                    # (S,4,4,3,3)
-
-    def hessian(self, q, ctx, psd=False):
-        X = q[self.disc.seg_idx]
-        X = X - X.mean(axis=1, keepdims=True)
-        return self._assemble(self._blocks(X))
-
-
 # ----------------------------------------------------------------------------------------- global ones ---
 class Gravity(Effect):
     """Uniform gravity g (m/s^2). Generalized force Q_i = g int rho b_i = g * (M 1)_i, exact (partition of
@@ -438,6 +216,7 @@ class Gravity(Effect):
         self.ramp = _nonneg(self.name, "ramp", ramp)   # s: switch on smoothly instead of a step load
         self.w = model.mass.row_sum                          # kg
         self.Fg = self.w[:, None] * self.g
+        self.q_ref = model.disc.rest_q                       # energy measured from the rest positions
 
     def _scale(self, t):
         if self.ramp == 0 or t >= self.ramp:
@@ -446,12 +225,12 @@ class Gravity(Effect):
         return x * x * (3 - 2 * x)                     # smoothstep: no jerk at either end
 
     def energy(self, q, t=0.0):
-        return -self._scale(t) * float(np.sum(self.Fg * q))
+        return -self._scale(t) * float(np.sum(self.Fg * (q - self.q_ref)))
 
     def evaluate(self, q, ctx, F):
         s = self._scale(ctx.t)
         F += s * self.Fg if s != 1.0 else self.Fg
-        return -s * float(np.sum(self.Fg * q))
+        return -s * float(np.sum(self.Fg * (q - self.q_ref)))
 
 
 class AirDrag(Effect):
@@ -580,17 +359,18 @@ class Load(Effect):
         self.ramp = _nonneg(self.name, "ramp", ramp)
         self.N = model.n_points
         self.Fq = scatter_points(self.points, self.f, self.N)
+        self.q_ref = model.disc.rest_q                       # energy measured from the rest positions
 
     def _scale(self, t):
         return 1.0 if self.ramp == 0 else min(1.0, max(0.0, t / self.ramp))
 
     def energy(self, q, t=0.0):
-        return -self._scale(t) * float(np.sum(self.Fq * q))
+        return -self._scale(t) * float(np.sum(self.Fq * (q - self.q_ref)))
 
     def evaluate(self, q, ctx, F):
         s = self._scale(ctx.t)
         F += s * self.Fq
-        return -s * float(np.sum(self.Fq * q))
+        return -s * float(np.sum(self.Fq * (q - self.q_ref)))
 
 
 class Contact(Effect):
@@ -781,7 +561,7 @@ class PrescribedMotion(ConstraintEffect):
 EFFECTS = {
     "gravity": Gravity, "stretching": Stretching, "bending": Bending, "damping": Damping,
     "air_drag": AirDrag, "bindings": Bindings, "orientation_springs": OrientationSprings, "pins": Pins,
-    "prescribed_motion": PrescribedMotion, "load": Load, "contact": Contact, "shape_matching": ShapeMatching,
+    "prescribed_motion": PrescribedMotion, "load": Load, "contact": Contact,
 }
 
 

@@ -29,54 +29,48 @@ def yarn_basis(yarn: Yarn) -> SplineBasis:
     return catmull_rom(yarn.tension) if yarn.basis == "catmull_rom" else uniform_bspline()
 
 
-class Discretization:
-    """Segment / Gauss-point tables of all yarns, from the rest state (all arrays read-only after build).
+class SegmentQuadrature:
+    """Basis tables of every segment at n Gauss points (all arrays read-only): W0/W1/W2 (S, G, 4) weights and their
+    u-derivatives, a0n (S, G) rest |p'| and dl (S, G) rest arc length of each Gauss point (m). Effects pick the number
+    of points their integrand needs (stretching uses fewer than the mass matrix: no locking)."""
 
-    seg_idx (S, 4) global control points of each segment; W0/W1/W2 (S, G, 4) basis weights and their
-    u-derivatives at the Gauss points; a0 (S, G, 3) rest tangent dp/du (m); dl (S, G) rest arc length per
-    Gauss point = |a0| * w_g (m), so sum(dl) is the total rest length of the splines.
-    """
-
-    def __init__(self, yarns: Sequence[Yarn], n_gauss: int = 4):
-        if len(yarns) == 0:
-            raise ModelError("a model needs at least one yarn")
-        self.yarns = tuple(yarns)
-        self.n_gauss = int(n_gauss)
-        u, w = gauss_legendre01(self.n_gauss)
+    def __init__(self, disc: "Discretization", n: int):
+        self.n = int(n)
+        if self.n < 1:
+            raise ModelError(f"a quadrature needs >= 1 Gauss point, got {n}")
+        u, w = gauss_legendre01(self.n)
         self.gauss_u, self.gauss_w = u, w
-        sizes = np.array([y.points.shape[0] for y in yarns])
-        self.yarn_offsets = np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64)
-        self.n_points = int(self.yarn_offsets[-1])
-        self.rest_q = np.vstack([y.points for y in yarns])
-        seg_idx, seg_yarn, W0, W1, W2 = [], [], [], [], []
-        for k, y in enumerate(yarns):
+        self.seg_idx = disc.seg_idx
+        W0, W1, W2 = [], [], []
+        for k, y in enumerate(disc.yarns):
             b = yarn_basis(y)
             ns = y.points.shape[0] - 3
-            seg_idx.append(self.yarn_offsets[k] + np.arange(ns)[:, None] + np.arange(4))
-            seg_yarn.append(np.full(ns, k))
             for dst, d in ((W0, 0), (W1, 1), (W2, 2)):
-                dst.append(np.broadcast_to(b.weights(u, d), (ns, self.n_gauss, 4)))
-        self.seg_idx = np.vstack(seg_idx)
-        self.seg_yarn = np.concatenate(seg_yarn)
+                dst.append(np.broadcast_to(b.weights(u, d), (ns, self.n, 4)))
         self.W0, self.W1, self.W2 = (np.ascontiguousarray(np.concatenate(a)) for a in (W0, W1, W2))
-        # stacked [W1; W2] (S, 2G, 4) and transposes: one batched matmul gathers p' and p'' / scatters forces
         self.W12 = np.ascontiguousarray(np.concatenate([self.W1, self.W2], axis=1))
         self.W12T = np.ascontiguousarray(self.W12.transpose(0, 2, 1))
         self.W1T = np.ascontiguousarray(self.W1.transpose(0, 2, 1))
-        self.n_segments = self.seg_idx.shape[0]
-        self.a0 = self.tangent(self.rest_q)
-        self.b0 = self.second(self.rest_q)
-        a0n = np.linalg.norm(self.a0, axis=-1)
-        if np.any(a0n <= 1e-12 * max(1.0, float(np.abs(self.rest_q).max()))):
-            s, g = np.argwhere(a0n <= 1e-12 * max(1.0, float(np.abs(self.rest_q).max())))[0]
-            raise ModelError(f"degenerate rest tangent (zero length) in segment {s} (yarn {self.seg_yarn[s]}),"
+        a0 = self.tangent(disc.rest_q)
+        self.a0 = a0
+        self.a0n = np.linalg.norm(a0, axis=-1)
+        scale = 1e-12 * max(1.0, float(np.abs(disc.rest_q).max()))
+        if np.any(self.a0n <= scale):
+            s, g = np.argwhere(self.a0n <= scale)[0]
+            raise ModelError(f"degenerate rest tangent (zero length) in segment {s} (yarn {disc.seg_yarn[s]}),"
                              f" Gauss point {g}")
-        self.a0n = a0n
-        self.dl = a0n * w
-        for name in ("rest_q", "seg_idx", "seg_yarn", "W0", "W1", "W2", "a0", "b0", "a0n", "dl", "yarn_offsets"):
+        self.dl = self.a0n * w
+        for name in ("W0", "W1", "W2", "W12", "W12T", "W1T", "a0", "a0n", "dl"):
             getattr(self, name).setflags(write=False)
 
-    def _gather(self, q: np.ndarray, W: np.ndarray) -> np.ndarray:
+    @staticmethod
+    def of(disc: "Discretization", n: int) -> "SegmentQuadrature":
+        n = int(n)
+        if n not in disc._quads:
+            disc._quads[n] = SegmentQuadrature(disc, n)
+        return disc._quads[n]
+
+    def _gather(self, q, W):
         return np.matmul(W, q[self.seg_idx])       # (S,G,4) @ (S,4,3), batched BLAS
 
     def position(self, q):
@@ -88,11 +82,56 @@ class Discretization:
     def second(self, q):
         return self._gather(q, self.W2)
 
-    def scatter(self, Wt: np.ndarray, g: np.ndarray) -> np.ndarray:
+    def scatter(self, Wt: np.ndarray, g: np.ndarray, n_points: int) -> np.ndarray:
         """Generalized force from per-Gauss-point vectors: sum_g W[s,g,k] g[s,g,:] scattered to (N, 3)."""
         from .assembly import scatter_points
         WT = self.W1T if Wt is self.W1 else np.swapaxes(Wt, 1, 2)
-        return scatter_points(self.seg_idx, np.matmul(WT, g), self.n_points)
+        return scatter_points(self.seg_idx, np.matmul(WT, g), n_points)
+
+
+class Discretization:
+    """Segment tables of all yarns, from the rest state (all arrays read-only after build).
+
+    seg_idx (S, 4) global control points of each segment, seg_yarn (S,) its yarn; the default quadrature (n_gauss
+    points, the mass matrix's) is exposed as W0/W1/W2, a0, a0n, dl (see SegmentQuadrature)."""
+
+    def __init__(self, yarns: Sequence[Yarn], n_gauss: int = 4):
+        if len(yarns) == 0:
+            raise ModelError("a model needs at least one yarn")
+        self.yarns = tuple(yarns)
+        self.n_gauss = int(n_gauss)
+        sizes = np.array([y.points.shape[0] for y in yarns])
+        self.yarn_offsets = np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64)
+        self.n_points = int(self.yarn_offsets[-1])
+        self.rest_q = np.vstack([y.points for y in yarns])
+        ns = sizes - 3
+        starts = np.repeat(self.yarn_offsets[:-1], ns) + (np.arange(ns.sum()) - np.repeat(np.cumsum(ns) - ns, ns))
+        self.seg_idx = starts[:, None] + np.arange(4)
+        self.seg_yarn = np.repeat(np.arange(len(yarns)), ns)
+        self.n_segments = self.seg_idx.shape[0]
+        for name in ("rest_q", "seg_idx", "seg_yarn", "yarn_offsets"):
+            getattr(self, name).setflags(write=False)
+        self._quads: dict[int, SegmentQuadrature] = {}
+        self.quad = SegmentQuadrature.of(self, self.n_gauss)
+        qd = self.quad
+        self.gauss_u, self.gauss_w = qd.gauss_u, qd.gauss_w
+        self.W0, self.W1, self.W2, self.W12, self.W12T, self.W1T = qd.W0, qd.W1, qd.W2, qd.W12, qd.W12T, qd.W1T
+        self.a0, self.a0n, self.dl = qd.a0, qd.a0n, qd.dl
+
+    def position(self, q):
+        return self.quad.position(q)
+
+    def tangent(self, q):
+        return self.quad.tangent(q)
+
+    def second(self, q):
+        return self.quad.second(q)
+
+    def _gather(self, q, W):
+        return self.quad._gather(q, W)
+
+    def scatter(self, Wt: np.ndarray, g: np.ndarray) -> np.ndarray:
+        return self.quad.scatter(Wt, g, self.n_points)
 
     def yarn_of_point(self) -> np.ndarray:
         return np.repeat(np.arange(len(self.yarns)), np.diff(self.yarn_offsets))
@@ -140,7 +179,8 @@ class MassMatrix:
 @dataclass(frozen=True)
 class State:
     """Mutable-by-replacement simulation state: q (N,3) m, v (N,3) m/s, t s. prev_* hold the previous step for
-    multistep methods (BDF2); they are optional and ignored by one-step methods."""
+    BDF2 (optional, ignored by one-step methods); aux holds the per-effect state of stateful effects (the bending
+    frame), {effect name: tuple of arrays}; None = their rest values."""
 
     q: np.ndarray
     v: np.ndarray
@@ -148,37 +188,41 @@ class State:
     prev_q: Optional[np.ndarray] = None
     prev_v: Optional[np.ndarray] = None
     prev_dt: Optional[float] = None
+    aux: Optional[dict] = None
 
 
 @dataclass
 class IntegratorOptions:
-    """Newton / adaptivity settings (lengths in m, times in s)."""
+    """Newton and step-size control (lengths in m, times in s). Newton here is `knit_sim.newton`:
+    - direction: Newton on the PSD (Gauss-Newton) Hessian, factored in the KKT matrix and REUSED across iterations and
+      steps until the iteration contracts slower than `slow_ratio` or fails (then refreshed at the current iterate);
+      `refresh: always` refactors every iteration (full Newton; the reference runs);
+    - stopping test (scale-aware, Hairer-Wanner's for simplified Newton): the error estimate eta |dx| with
+      eta = theta / (1 - theta) from the measured contraction theta is below rtol * |x - q0| + atol, both
+      mass-weighted RMS over the yarn: relative to how far the step moves, so a 10 um sag and a 10 cm sag are judged
+      alike;
+    - line search: backtracking Armijo on the step's incremental potential (round-off-safe differences);
+    - fallback order: refresh the Jacobian at the current iterate; then reject the step (Simulator halves dt)."""
 
-    newton_tol: float = 1e-9         # converged when the mass-weighted RMS Newton increment is below this (m)
-    newton_accept: float = 1e-7      # after the iteration budget, accept a step whose last increment is below
-    max_newton: int = 12
-    jacobian: str = "rest"          # "rest": constant-stiffness Jacobian, refreshed only on slow convergence;
-                                     # "newton": exact (PSD-projected) Jacobian refactorized every iteration
-    slow_ratio: float = 0.5          # refresh the Jacobian when |dq_k| / |dq_k-1| exceeds this
-    bdf2_start: str = "extrapolate"  # BDF2 start / step change: "extrapolate" (Taylor history, same Jacobian)
-                                     # or "implicit_euler" (one IE step: a second factorization, h_e = h)
-    fused_first_step: bool = True    # first Newton step from the predictor with the projection in the same solve
-    anderson: int = 0                # > 0: Anderson acceleration of the constant-Jacobian iteration, memory size
-    merit_noise: float = 1e-12       # relative round-off allowance of the line search's Phi comparison
-    refresh: bool = True             # False: never refactor within a run (keep the rest Jacobian)
-    robust_refresh: bool = False     # refresh the Jacobian with the robust (isotropic) bending stiffness
-    robust_rest_jacobian: bool = False  # build the rest Jacobian with the robust (isotropic) bending stiffness
+    rtol: float = 1e-3               # relative Newton tolerance (of the step's displacement)
+    atol: float = 1e-12              # m, absolute floor of the Newton test (round-off level of the positions)
+    max_newton: int = 8              # Newton iterations per attempt
+    refresh: str = "slow"            # "slow": refactor when theta > slow_ratio or on failure; "always"; "never"
+    slow_ratio: float = 0.5          # contraction above which the reused Jacobian is refreshed
     max_line_search: int = 8
     energy_jump_rtol: float = 0.5    # reject a step whose total energy rises more than this (relative)
-    dt_min: float = 1e-9             # step floor (s)
+    dt_min: float = 1e-7             # step floor (s): below it the step fails with SimulationError
+    max_rejections: int = 12         # consecutive rejected steps before SimulationError
 
 
 INTEGRATORS = ("symplectic_euler", "implicit_euler", "bdf2", "implicit_midpoint")
+REFRESH = ("slow", "always", "never")
 
 
 class Model:
     """Everything that does not change during a simulation: discretization, mass matrix, material, effects,
-    the global linear constraint set and the integrator choice.
+    the global linear constraint set and the integrator choice. Immutable after construction: solver data
+    (factorizations, timers, counters) lives in `knit_sim.integrators.SolverData`, held by the Simulator.
 
     yarns: sequence of Yarn; material: Material or one per yarn; effects: sequence of specs, each a dict
     {"name": <registered name>, **params} or a (name, params) pair. Effects not named allocate nothing."""
@@ -188,6 +232,20 @@ class Model:
                  n_gauss: int = 4):
         from .effects import build_effect, ConstraintEffect
 
+        if integrator not in INTEGRATORS:
+            raise ModelError(f"unknown integrator {integrator!r}; choose one of {INTEGRATORS}")
+        options = options or IntegratorOptions()
+        if options.refresh not in REFRESH:
+            raise ModelError(f"unknown refresh policy {options.refresh!r}; choose one of {REFRESH}")
+        for k in ("rtol", "atol", "slow_ratio", "dt_min"):
+            v = getattr(options, k)
+            if not (np.isfinite(v) and v >= 0):
+                raise ModelError(f"integrator option {k} must be finite and >= 0, got {v!r}")
+        for k in ("max_newton", "max_line_search", "max_rejections"):
+            if int(getattr(options, k)) < 1:
+                raise ModelError(f"integrator option {k} must be >= 1, got {getattr(options, k)!r}")
+        self.integrator = integrator
+        self.options = options
         self.disc = Discretization(yarns, n_gauss)
         mats = [material] * len(yarns) if isinstance(material, Material) else list(material)
         if len(mats) != len(yarns):
@@ -203,15 +261,6 @@ class Model:
         self.radius = np.array([y.radius for y in yarns])[sy]
         self.lam = np.array([y.linear_density for y in yarns])[sy]
         self.mass = MassMatrix(self.disc, self.lam)
-        self.gram = None                             # length-weighted Gram matrix, built by air drag on demand
-        if integrator not in INTEGRATORS:
-            raise ModelError(f"unknown integrator {integrator!r}; choose one of {INTEGRATORS}")
-        self.integrator = integrator
-        self.options = options or IntegratorOptions()
-        if self.options.jacobian not in ("rest", "newton"):
-            raise ModelError(f"unknown jacobian mode {self.options.jacobian!r}")
-        if self.options.bdf2_start not in ("extrapolate", "implicit_euler"):
-            raise ModelError(f"unknown bdf2_start {self.options.bdf2_start!r}")
         self.n_points = self.disc.n_points
         self.effects = []
         self.constraints = []
@@ -222,12 +271,10 @@ class Model:
         dup = {n for n in names if names.count(n) > 1}
         if dup:
             raise ModelError(f"effect(s) listed twice: {sorted(dup)}")
+        self.stateful = [e for e in self.effects if getattr(e, "stateful", False)]
         self._build_constraints()
-        # mutable derived data (factorization cache, timers): never part of the physics
-        self.cache: dict[Any, Any] = {}
-        self.timers: dict[str, float] = {e.name: 0.0 for e in self.effects + self.constraints}
-        self.timers.update({"linear_solve": 0.0, "factorization": 0.0})
-        self.counters: dict[str, int] = {"factorizations": 0, "solves": 0, "force_evaluations": 0}
+        # a length scale for round-off allowances: positions far from the origin carry absolute round-off
+        self.position_scale = max(1.0, float(np.abs(self.disc.rest_q).max()))
 
     # ----- constraints ---------------------------------------------------------------------------------
     def _build_constraints(self):
@@ -251,51 +298,69 @@ class Model:
             return 0.0
         return float(np.abs(self.G @ q - self.constraint_target(t)).max())
 
-    # ----- energies and forces ---------------------------------------------------------------------------
+    # ----- state ---------------------------------------------------------------------------------------------
     def initial_state(self) -> State:
         return State(self.disc.rest_q.copy(), np.zeros_like(self.disc.rest_q), 0.0)
 
+    def aux_of(self, state: State) -> dict:
+        """Per-effect state of `state`, filled in (from its positions) where it is missing."""
+        aux = dict(state.aux or {})
+        for e in self.stateful:
+            if e.name not in aux:
+                aux[e.name] = e.rest_aux() if state.q is self.disc.rest_q else e.init_aux(state.q)
+        return aux
+
+    def advance_aux(self, aux: dict, q_old: np.ndarray, q: np.ndarray, dt: float) -> dict:
+        return {e.name: e.update_aux(aux[e.name], q_old, q, dt) for e in self.stateful} if self.stateful else aux
+
+    # ----- energies and forces ---------------------------------------------------------------------------
     def kinetic_energy(self, v: np.ndarray) -> float:
         """0.5 v^T M v summed over x, y, z (J)."""
         return 0.5 * float(np.sum(v * self.mass.dot(v)))
 
-    def potential_energies(self, q: np.ndarray, t: float = 0.0) -> dict[str, float]:
-        """Stored potential energy per effect (J); dissipative effects report 0."""
-        return {e.name: float(e.energy(q, t)) for e in self.effects}
+    def potential_energies(self, q: np.ndarray, t: float = 0.0, aux: Optional[dict] = None) -> dict[str, float]:
+        """Stored potential energy per effect (J); dissipative effects report 0. Gravity and loads are measured from
+        the rest positions (translation invariant)."""
+        out = {}
+        for e in self.effects:
+            out[e.name] = float(e.energy(q, t, aux.get(e.name)) if getattr(e, "stateful", False) and aux
+                                else e.energy(q, t))
+        return out
 
     def total_energy(self, state: State) -> float:
-        return self.kinetic_energy(state.v) + sum(self.potential_energies(state.q, state.t).values())
+        return self.kinetic_energy(state.v) + sum(self.potential_energies(state.q, state.t, state.aux).values())
 
-    def evaluate(self, q: np.ndarray, ctx) -> tuple[float, np.ndarray, dict]:
+    def evaluate(self, q: np.ndarray, ctx, timers: Optional[dict] = None) -> tuple[float, np.ndarray, dict]:
         """Sum of effect contributions at q: (Phi-part, generalized force F (N,3) in N, per-effect Phi-part).
-        Wall time per effect is accumulated into self.timers."""
+        Wall time per effect is accumulated into `timers` when given."""
         F = np.zeros_like(q)
         total, parts = 0.0, {}
         for e in self.effects:
             t0 = time.perf_counter()
             val = e.evaluate(q, ctx, F)
-            self.timers[e.name] += time.perf_counter() - t0
+            if timers is not None:
+                timers[e.name] = timers.get(e.name, 0.0) + time.perf_counter() - t0
             parts[e.name] = val
             total += val
-        self.counters["force_evaluations"] += 1
         return total, F, parts
 
-    def hessian(self, q: np.ndarray, ctx, psd: bool = False) -> sp.csr_matrix:
+    def hessian(self, q: np.ndarray, ctx, psd: bool = False, timers: Optional[dict] = None) -> sp.csr_matrix:
         """Hessian (3N x 3N, interleaved DoFs) of the summed Phi-parts, i.e. -dF/dq (+ dissipation terms)."""
         n3 = 3 * self.n_points
         H = sp.csr_matrix((n3, n3))
         for e in self.effects:
             t0 = time.perf_counter()
             h = e.hessian(q, ctx, psd)
-            self.timers[e.name] += time.perf_counter() - t0
+            if timers is not None:
+                timers[e.name] = timers.get(e.name, 0.0) + time.perf_counter() - t0
             if h is not None:
                 H = H + h
         return H.tocsr()
 
-    def force(self, q: np.ndarray, v: np.ndarray, t: float = 0.0) -> np.ndarray:
+    def force(self, q: np.ndarray, v: np.ndarray, t: float = 0.0, aux: Optional[dict] = None) -> np.ndarray:
         """Generalized force Q(q, v, t) (N, 3) with explicit velocities."""
         from .effects import StepContext
-        return self.evaluate(q, StepContext.explicit(t, v))[1]
+        return self.evaluate(q, StepContext.explicit(t, v, aux))[1]
 
 
 def build_model(yarns, material, effects=(), integrator="implicit_euler", **kw) -> Model:

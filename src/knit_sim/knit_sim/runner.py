@@ -16,6 +16,7 @@ from .integrators import Simulator
 from .interop import BINDING_FIELDS, SPRING_FIELDS
 from .material import Material, Yarn
 from .model import INTEGRATORS, IntegratorOptions, Model, State
+from .newton import SolverData
 from .scene import Scene, SceneError
 
 # Effects whose arrays come from the rest state's Bindings (the scene only tunes them).
@@ -303,23 +304,23 @@ class SimRunner:
     # -- diagnostics ---------------------------------------------------------------------------------------------
     def _reset_window(self):
         self._window = {"sim": 0.0, "wall": 0.0, "steps": 0,
-                        "timers": dict(self.model.timers) if self.model else {}}
+                        "timers": dict(self.sim.timers) if self.sim else {}}
 
     def diagnostics(self) -> dict:
         """Fields of SimDiagnostics over the window since the last call (then the window restarts)."""
         m, s, w = self.model, self.sim, self._window
         names = [e.name for e in m.effects + m.constraints]
+        phases = list(SolverData.PHASES)
         steps = max(w["steps"], 1)
-        timers = {n: (m.timers.get(n, 0.0) - w["timers"].get(n, 0.0)) / steps for n in
-                  names + ["linear_solve", "factorization"]}
-        pot = m.potential_energies(s.state.q, s.state.t)
+        timers = {n: (s.timers.get(n, 0.0) - w["timers"].get(n, 0.0)) / steps for n in names + phases}
+        pot = m.potential_energies(s.state.q, s.state.t, s.state.aux)
         out = {
             "sim_time": s.state.t, "dt": s.h, "integrator": m.integrator, "steps": s.steps,
             "rejected_steps": s.rejections, "constraint_residual": m.constraint_residual(s.state.q, s.state.t),
             "kinetic_energy": m.kinetic_energy(s.state.v),
-            "effect_names": names + ["linear_solve", "factorization"],
-            "effect_energy": [pot.get(n, 0.0) for n in names] + [0.0, 0.0],
-            "effect_time": [timers[n] for n in names + ["linear_solve", "factorization"]],
+            "effect_names": names + phases,
+            "effect_energy": [pot.get(n, 0.0) for n in names] + [0.0] * len(phases),
+            "effect_time": [timers[n] for n in names + phases],
             "step_wall_time": w["wall"] / steps,
             "real_time_factor": w["sim"] / w["wall"] if w["wall"] > 0 else 0.0,
             "paused": bool(self.paused or self.failed or self.done),
@@ -345,7 +346,7 @@ class SimRunner:
             return {}
         if self._gg is None or self._gg[0] is not m:
             self._gg = (m, splu((m.G @ m.G.T).tocsc()))
-        lam = self._gg[1].solve(np.asarray(m.G @ (-m.force(s.q, s.v, s.t))))
+        lam = self._gg[1].solve(np.asarray(m.G @ (-m.force(s.q, s.v, s.t, m.aux_of(s)))))
         out, row = {}, 0
         for c in m.constraints:
             n = c.G.shape[0]

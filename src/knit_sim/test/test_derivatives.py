@@ -36,19 +36,99 @@ def fd_check(m, q, ctx, rtol=1e-5):
     assert np.abs(H - H.T).max() <= 1e-10 * np.abs(H).max()
 
 
-@pytest.mark.parametrize("name", ["stretching", "bending"])
 @pytest.mark.parametrize("basis", ["catmull_rom", "uniform_bspline"])
-def test_elastic_gradient_and_hessian(name, basis):
-    m, q, _ = curved_model([name], basis)
+def test_stretching_gradient_and_hessian(basis):
+    m, q, _ = curved_model(["stretching"], basis)
     fd_check(m, q, StepContext.explicit(0.0, np.zeros_like(q)))
+
+
+def fd_gradient(m, q, ctx, eps=1e-7):
+    g = np.zeros(q.size)
+    for k in range(q.size):
+        dq = np.zeros(q.size); dq[k] = eps
+        dq = dq.reshape(q.shape)
+        g[k] = (m.evaluate(q + dq, ctx)[0] - m.evaluate(q - dq, ctx)[0]) / (2 * eps)
+    return g
+
+
+def fd_hessian(m, q, ctx, eps=1e-7):
+    H = np.zeros((q.size, q.size))
+    for k in range(q.size):
+        dq = np.zeros(q.size); dq[k] = eps
+        dq = dq.reshape(q.shape)
+        H[:, k] = -(m.evaluate(q + dq, ctx)[1] - m.evaluate(q - dq, ctx)[1]).ravel() / (2 * eps)
+    return H
+
+
+@pytest.mark.parametrize("basis", ["catmull_rom", "uniform_bspline"])
+def test_bending_gradient_with_a_carried_frame_and_exact_hessian_at_rest(basis):
+    m, q, rng = curved_model(["bending"], basis)
+    b = m.effects[0]
+    # a frame carried from another configuration: the energy is a smooth function of q for any frame
+    aux = {"bending": b.init_aux(m.disc.rest_q + 3e-4 * rng.standard_normal(q.shape))}
+    ctx = StepContext.explicit(0.0, np.zeros_like(q), aux)
+    g = -m.evaluate(q, ctx)[1].ravel()
+    assert np.abs(g - fd_gradient(m, q, ctx)).max() <= 1e-6 * np.abs(g).max()
+    # Gauss-Newton Hessian: exact where the residual vanishes (the rest state with its own frame) ...
+    q0 = m.disc.rest_q.copy()
+    ctx0 = StepContext.explicit(0.0, np.zeros_like(q0), {"bending": b.rest_aux()})
+    H0 = m.hessian(q0, ctx0).toarray()
+    assert np.abs(H0 - fd_hessian(m, q0, ctx0)).max() <= 1e-5 * np.abs(H0).max()
+    # ... and positive semi-definite everywhere
+    H = m.hessian(q, ctx).toarray()
+    assert np.linalg.eigvalsh(H).min() >= -1e-10 * np.abs(H).max()
+    assert np.abs(H - H.T).max() <= 1e-12 * np.abs(H).max()
+
+
+def _three_point_stencil(offset, turn=0.5, h=1e-3):
+    """A curved rest yarn (turning angle `turn` per segment) and the same yarn pulled straight but for `offset` m."""
+    ang = turn * np.arange(7)
+    rest = np.cumsum(h * np.stack([np.cos(ang), np.sin(ang), 0 * ang], 1), axis=0)
+    straight = np.stack([h * np.arange(7), np.zeros(7), np.zeros(7)], 1)
+    straight[3, 1] += offset
+    return rest, straight
+
+
+@pytest.mark.parametrize("offset", [1e-4, 1e-6, 1e-8, 0.0, -1e-8])
+def test_bending_is_smooth_through_straight_and_inflected_yarn(offset):
+    """The unsigned-curvature energy had a cusp here (Hessian eigenvalue -2e11 at 1e-8 m from straight); the
+    curvature-vector energy has a gradient that matches finite differences and a bounded PSD Hessian."""
+    rest, q = _three_point_stencil(offset)
+    m = Model([Yarn(rest, 0.5, 5e-4, 1e-4)], Material(EA=50.0, EI=2e-5), ["bending"])
+    ctx = StepContext.explicit(0.0, np.zeros_like(q), {"bending": m.effects[0].init_aux(q)})
+    g = -m.evaluate(q, ctx)[1].ravel()
+    assert np.abs(g - fd_gradient(m, q, ctx, eps=1e-9)).max() <= 1e-5 * np.abs(g).max()
+    ev = np.linalg.eigvalsh(m.hessian(q, ctx).toarray())
+    assert ev.min() >= -1e-9 * ev.max()
+    assert ev.max() < 1e9                      # bounded: no 1/offset growth
+    q2 = q.copy(); q2[3, 1] += 1e-9            # and the force is continuous across straight
+    g2 = -m.evaluate(q2, ctx)[1].ravel()
+    assert np.abs(g2 - g).max() <= 1e-3 * np.abs(g).max()
 
 
 def test_bending_straight_rest_is_smooth():
     pts = np.stack([np.linspace(0, 0.01, 8), np.zeros(8), np.zeros(8)], 1)
     m = Model([Yarn(pts, 0.5, 5e-4, 1e-4)], Material(EA=50.0, EI=2e-5), ["bending"])
-    assert np.all(m.effects[0].kappa0 == 0.0)
+    assert np.all(m.effects[0].k0n == 0.0)
     q = pts + 1e-4 * np.random.default_rng(1).standard_normal(pts.shape)
-    fd_check(m, q, StepContext.explicit(0.0, np.zeros_like(q)))
+    ctx = StepContext.explicit(0.0, np.zeros_like(q))
+    g = -m.evaluate(q, ctx)[1].ravel()
+    assert np.abs(g - fd_gradient(m, q, ctx)).max() <= 1e-6 * np.abs(g).max()
+
+
+def test_bending_is_exact_for_finite_rotations_with_a_transported_frame():
+    m, _, _ = curved_model(["bending"])
+    b = m.effects[0]
+    q0 = m.disc.rest_q
+    th = 1.1                                   # a large rotation about an axis oblique to every tangent
+    ax = np.array([1.0, 2.0, 0.5]) / np.linalg.norm([1.0, 2.0, 0.5])
+    K = np.array([[0, -ax[2], ax[1]], [ax[2], 0, -ax[0]], [-ax[1], ax[0], 0]])
+    R = np.eye(3) + np.sin(th) * K + (1 - np.cos(th)) * K @ K
+    aux, q = b.rest_aux(), q0
+    for k in range(1, 21):                     # rotated in 20 steps, the frame advanced as the integrator does
+        Rk = np.eye(3) + np.sin(th * k / 20) * K + (1 - np.cos(th * k / 20)) * K @ K
+        aux, q = b.update_aux(aux, q, q0 @ Rk.T + 0.3, 0.01), q0 @ Rk.T + 0.3
+    assert b.energy(q0 @ R.T + 0.3, 0.0, aux) < 1e-12 * b.energy(1.01 * q0, 0.0, b.rest_aux())
 
 
 def test_dissipation_potentials_are_exact_gradients():

@@ -13,7 +13,7 @@ def line(n=8, z=0.0, y=0.0, L=0.01):
 
 def test_registry_names():
     assert set(EFFECTS) == {"gravity", "stretching", "bending", "damping", "air_drag", "bindings",
-                            "orientation_springs", "pins", "prescribed_motion", "load", "contact", "shape_matching"}
+                            "orientation_springs", "pins", "prescribed_motion", "load", "contact"}
 
 
 @pytest.mark.parametrize("kw,name", [({"young_modulus": -1.0}, "young_modulus"),

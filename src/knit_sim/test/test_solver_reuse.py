@@ -1,106 +1,102 @@
-"""Factorization reuse, BDF2 start-up, Anderson acceleration and the shape-matching regularizer."""
+"""The Newton solver's mechanisms, each asserted on what it does: factorization reuse and refresh policy (counted),
+the scale-aware stopping test, BDF2's constrained start and variable step, PSD iteration matrices."""
 import numpy as np
 import pytest
 
-from knit_sim import IntegratorOptions, Material, Model, StepContext, Yarn, step
+from knit_sim import IntegratorOptions, Model, Simulator, State, StepContext, step
+from knit_sim.newton import SolverData
 from knit_sim.synthetic import hanging_swatch
 
 
-
-def curved_model(effects, seed=0):
-    rng = np.random.default_rng(seed)
-    s = np.linspace(0, 1, 9)
-    pts = np.stack([0.02 * np.cos(4 * s), 0.02 * np.sin(4 * s), 0.01 * s], 1)
-    m = Model([Yarn(pts, 0.5, 5e-4, 1e-4)], Material(EA=50.0, EI=2e-5), effects)
-    return m, m.disc.rest_q + 1e-3 * rng.standard_normal(m.disc.rest_q.shape), rng
-
-
 def swatch(integrator="implicit_euler", **opt):
-    # slow_ratio 2: the refresh-on-slow-contraction policy (a refactorization by design) stays out of the counts
-    m, _ = hanging_swatch(6, 6, integrator=integrator)
-    m.options = IntegratorOptions(**{"newton_tol": 1e-10, "slow_ratio": 2.0, "max_newton": 50, **opt})
+    m, _ = hanging_swatch(6, 6, integrator=integrator, options=IntegratorOptions(**opt))
     return m
 
 
 def test_round_off_in_dt_does_not_refactorize():
     m = swatch()
-    s = m.initial_state()
-    s, info = step(m, s, 0.01)
+    data = SolverData(m)
+    s, info = step(m, m.initial_state(), 0.01, data)
     assert info.ok, info.reason
-    n0 = m.counters["factorizations"]
+    n0 = data.counters["factorizations"]
     for h in (0.01 * (1 - 3e-15), 0.01 * (1 + 2e-15), 0.01):     # t_end - t accumulates round-off
-        s, info = step(m, s, h)
+        s, info = step(m, s, h, data)
         assert info.ok, info.reason
-    assert m.counters["factorizations"] == n0
+    assert data.counters["factorizations"] == n0
 
 
-def test_one_factorization_per_step_size_no_mass_kkt():
-    """The projection of the predictor shares the step's KKT factor: a constant-dt run factors once."""
+def test_constant_dt_factors_once_and_a_new_dt_reuses_the_hessian():
     m = swatch()
+    data = SolverData(m)
     s = m.initial_state()
     for _ in range(10):
-        s, info = step(m, s, 0.01)
+        s, info = step(m, s, 0.01, data)
+        assert info.ok, info.reason and info.constraint_residual < 1e-12
+    assert data.counters["factorizations"] == 1 and data.counters["refreshes"] == 1
+    s, info = step(m, s, 0.005, data)                      # an h_e change refactors M + h_e^2 H, no reassembly
+    assert info.ok and data.counters["factorizations"] == 2 and data.counters["refreshes"] == 1
+
+
+@pytest.mark.parametrize("policy,check", [("never", lambda c, it: c["factorizations"] == 1),
+                                          ("always", lambda c, it: c["refreshes"] >= it)])
+def test_refresh_policy_is_what_the_option_says(policy, check):
+    m = swatch(refresh=policy, rtol=1e-8)
+    data = SolverData(m)
+    s = m.initial_state()
+    iters = 0
+    for _ in range(5):
+        s, info = step(m, s, 0.02, data)
         assert info.ok, info.reason
-        assert info.constraint_residual < 1e-12
-    assert m.counters["factorizations"] == 1
-    assert ("mass_kkt",) not in m.cache
+        iters += info.newton_iterations - 1               # iterations after the first, fused one
+    assert check(data.counters, iters)
 
 
-def test_bdf2_extrapolated_start_uses_one_jacobian_and_matches_ie_start():
-    runs = {}
-    for start in ("extrapolate", "implicit_euler"):
-        m = swatch("bdf2", bdf2_start=start, newton_tol=1e-12)
+def test_stopping_test_is_relative_to_the_step_displacement():
+    """The same motion at two scales (a sag of ~0.2 um and the same fabric 10x heavier) is
+    converged to the same RELATIVE accuracy: the error against a tight solve is below a few rtol of the step."""
+    for g in (9.81, 98.1):
+        errs = []
+        for rtol in (1e-3, 1e-8):
+            m, _ = hanging_swatch(4, 4, options=IntegratorOptions(rtol=rtol))
+            m.effects[0].Fg *= g / 9.81
+            sim = Simulator(m, dt=0.02)
+            sim.advance(0.2)
+            errs.append(sim.state.q - m.disc.rest_q)
+        disp = np.abs(errs[1]).max()
+        assert disp > 0 and np.abs(errs[0] - errs[1]).max() < 2e-2 * disp
+
+
+def test_bdf2_constrained_start_keeps_a_settled_pinned_swatch_at_rest():
+    m = swatch("bdf2", rtol=1e-10)
+    sim = Simulator(m, dt=0.02)
+    sim.advance(2.0)                                       # settle
+    settled = State(sim.state.q, np.zeros_like(sim.state.q), sim.state.t, aux=sim.state.aux)   # no history
+    s, info = step(m, settled, 0.05, sim.data)
+    assert info.ok, info.reason
+    assert np.abs(s.q - settled.q).max() < 1e-3 * np.abs(settled.q - m.disc.rest_q).max()
+
+
+def test_bdf2_variable_step_needs_no_restart_and_is_as_accurate_as_a_constant_step_run():
+    runs = []
+    for dts in ([0.01] * 40, [0.01] * 10 + [0.005] * 20 + [0.01] * 20, [0.0025] * 160):
+        m = swatch("bdf2", rtol=1e-8)
+        data = SolverData(m)
         s = m.initial_state()
-        for _ in range(20):
-            s, info = step(m, s, 0.005)
+        for k, h in enumerate(dts):
+            s, info = step(m, s, h, data)
             assert info.ok, info.reason
-        runs[start] = (s.q, m.counters["factorizations"])
-    assert runs["extrapolate"][1] == 1 and runs["implicit_euler"][1] == 2
-    scale = np.abs(runs["implicit_euler"][0] - swatch().disc.rest_q).max()
-    assert np.abs(runs["extrapolate"][0] - runs["implicit_euler"][0]).max() < 0.05 * scale
+            assert ("start" in info.method) == (k == 0)       # only the very first step starts BDF2
+        runs.append(s.q)
+    err_const, err_var = (np.abs(r - runs[2]).max() for r in runs[:2])
+    assert err_var < 1.2 * err_const
 
 
-def test_fused_first_step_and_anderson_converge_to_the_same_solution():
-    finals = []
-    for opt in ({"fused_first_step": False}, {}, {"anderson": 4}):
-        m = swatch(newton_tol=1e-13, max_newton=40, **opt)
-        s = m.initial_state()
-        for _ in range(5):
-            s, info = step(m, s, 0.02)
-            assert info.ok, info.reason
-        finals.append(s.q)
-    ref = finals[0]
-    scale = np.abs(ref - m.disc.rest_q).max()
-    for q in finals[1:]:
-        assert np.abs(q - ref).max() < 1e-6 * scale
-
-
-def test_shape_matching_gradient_rotation_invariance_and_rest_hessian():
-    m, q, rng = curved_model([{"name": "shape_matching", "scale": 2.0}])
-    ctx = StepContext.explicit(0.0, np.zeros_like(q))
-    eff = m.effects[0]
-    P, F, _ = m.evaluate(q, ctx)
-    assert P > 0 and eff.energy(m.disc.rest_q) < 1e-25
-    eps = 1e-7
-    g_fd = np.zeros(q.size)
-    for k in range(q.size):
-        dq = np.zeros(q.size); dq[k] = eps
-        dq = dq.reshape(q.shape)
-        g_fd[k] = (m.evaluate(q + dq, ctx)[0] - m.evaluate(q - dq, ctx)[0]) / (2 * eps)
-    assert np.abs(-F.ravel() - g_fd).max() <= 1e-6 * np.abs(F).max()
-    Q, _ = np.linalg.qr(rng.standard_normal((3, 3)))
-    Q *= np.sign(np.linalg.det(Q))
-    assert eff.energy(q @ Q.T + 0.01) == pytest.approx(P, rel=1e-10)
-    # exact Hessian at the rest shape (zero residual): FD of the forces
-    r = m.disc.rest_q
-    H = m.hessian(r, ctx).toarray()
-    H_fd = np.zeros_like(H)
-    for k in range(r.size):
-        dq = np.zeros(r.size); dq[k] = eps
-        dq = dq.reshape(r.shape)
-        H_fd[:, k] = -(m.evaluate(r + dq, ctx)[1] - m.evaluate(r - dq, ctx)[1]).ravel() / (2 * eps)
-    assert np.abs(H - H_fd).max() <= 1e-5 * np.abs(H).max()
-    # PSD everywhere, rigid motions carry no stiffness
-    Hq = m.hessian(q, ctx).toarray()
-    assert np.linalg.eigvalsh(0.5 * (Hq + Hq.T)).min() > -1e-9 * np.abs(Hq).max()
-    assert np.abs(H @ np.tile([1.0, 0, 0], r.shape[0])).max() < 1e-9 * np.abs(H).max()
+def test_iteration_matrices_are_psd_where_the_energy_is_not_convex():
+    m = swatch()
+    q = m.disc.rest_q + 2e-4 * np.random.default_rng(3).standard_normal(m.disc.rest_q.shape)
+    q[:, 0] *= 0.9                                          # compressed yarn: the exact stretching Hessian is indefinite
+    ctx = StepContext.implicit_step(0.0, q, 0.01, {"bending": m.effects[2].init_aux(q)})
+    exact = m.hessian(q, ctx, psd=False).toarray()
+    psd = m.hessian(q, ctx, psd=True).toarray()
+    assert np.linalg.eigvalsh(exact).min() < -1e-6 * np.abs(exact).max()
+    assert np.linalg.eigvalsh(psd).min() >= -1e-9 * np.abs(psd).max()

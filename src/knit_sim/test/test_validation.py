@@ -40,7 +40,7 @@ def test_free_fall_equals_g(integrator):
     assert np.abs(acc - [0, 0, -G]).max() < 1e-12 * G      # M^-1 (M 1 g) = g to round-off
     s = m.initial_state()
     for _ in range(20):
-        s, info = step(m, s, 1e-3)
+        s, info = step(m, s, 2e-4)      # within the explicit limit (~7e-4 s) for symplectic Euler
     assert np.abs(s.v - [0, 0, -G * s.t]).max() < 1e-9 * G * s.t
 
 
@@ -106,7 +106,7 @@ def test_clamped_yarn_tip_deflection_matches_beam_theory():
     m = Model([Yarn(pts, 0.5, 1e-3, 1e-3)], Material(EA=1e3, EI=EI),
               ["stretching", "bending", {"name": "pins", "clamp": [1]},
                {"name": "load", "points": [n - 2], "force": [0, 0, -F]}], "implicit_euler",
-              IntegratorOptions(newton_tol=1e-15))
+              IntegratorOptions(rtol=0.0, atol=1e-15))
     s = m.initial_state()
     for _ in range(3):                            # huge dt: implicit Euler becomes a static Newton solve
         s, info = step(m, State(s.q, 0 * s.v, 0.0), 1e6)
@@ -119,7 +119,7 @@ def swinging(integrator, tol=1e-13, n=8):
     pts = straight(n, 0.5)
     m = Model([Yarn(pts, 0.5, 1e-3, 0.01)], Material(EA=2.0, EI=2e-4),
               ["gravity", "stretching", "bending", {"name": "pins", "points": [0, 1]}], integrator,
-              IntegratorOptions(newton_tol=tol))
+              IntegratorOptions(rtol=0.0, atol=tol))
     return m
 
 

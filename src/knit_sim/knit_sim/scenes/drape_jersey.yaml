@@ -18,12 +18,9 @@ effects:
   - orientation_springs
   - pins: {select: top_row}
 integrator:
-  name: bdf2                    # second order; a constant dt factorizes the Jacobian once
+  name: bdf2                    # second order, variable step; the Jacobian is factored once and reused
   dt: 0.05                      # s
-  newton_tol: 1.0e-6            # m, mass-weighted RMS Newton increment accepted as converged
-  max_newton: 6
-  slow_ratio: 0.95              # refactor the Jacobian only when Newton nearly stalls (a factorization ~0.5 s)
-  robust_rest_jacobian: true    # stiffer bending in the fixed Jacobian: Newton converges on tight loops
+  rtol: 1.0e-3                  # Newton stops when its error estimate is below 1e-3 of the step's displacement
 run:
   duration: 10.0
   output_rate: 30.0

@@ -1,0 +1,196 @@
+"""Bending of a naturally curved yarn: the curvature VECTOR against the rest curvature carried by a frame.
+
+At each Gauss point the curvature vector of the spline is u = (p' x p'') / |p'|^3 (1/m; curvature times binormal,
+independent of the parametrization speed and smooth wherever p' != 0, also where the yarn is straight or
+inflected). The energy compares it with the rest curvature vector k carried along with the yarn:
+
+    E = sum_g 0.5 EI |u - k(t)|^2 dl_g,     k(t) = P(t_ref -> t) k_ref,
+
+where t = p'/|p'| and P is the parallel transport (the smallest rotation) from the tangent t_ref at the start of the
+step to t. (t_ref, k_ref) is per-Gauss-point state carried in State.aux: within a step E is a smooth function of q
+(P is smooth except at t = -t_ref, a half turn of the tangent in one step). Between steps the frame is carried by
+each segment's best-fit rotation (exact for rigid motions); optionally (twist_relaxation: tau in s) it is then turned
+about the tangent towards the current curvature vector (a yarn whose twist relaxes; tau -> 0 is the free-twist limit
+of the old unsigned-curvature energy, whose loops can turn their plane at no cost). Within a step, transport ignores a spin about the tangent itself: a rigid rotation by
+delta in one step costs O(EI kappa0^2 delta^2) until the next frame update, so keep per-step rotations small. At rest u = k, so the rest
+state is an equilibrium to round-off, and the rest curvature comes from the rest state.
+
+Why not the unsigned curvature (|u| - |k|)^2: it has a cone-shaped cusp where the yarn passes through zero
+curvature (its Hessian grows as 1/offset) and is blind to the curvature plane turning (near-null modes); this form
+has neither. Hessian: Gauss-Newton J^T J with J = d(u - k)/dq (positive semi-definite everywhere, exact at rest).
+With a straight rest shape (k = 0) this is the classic isotropic 0.5 EI |u|^2, exact for finite rotations.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .assembly import scatter_points
+from .errors import MaterialError, ModelError
+
+
+def _skew(v):
+    z = np.zeros(v.shape[:-1])
+    return np.stack([np.stack([z, -v[..., 2], v[..., 1]], -1),
+                     np.stack([v[..., 2], z, -v[..., 0]], -1),
+                     np.stack([-v[..., 1], v[..., 0], z], -1)], -2)
+
+
+def _dot(x, y):
+    return np.einsum("...d,...d->...", x, y)
+
+
+def transport(t0: np.ndarray, t: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Parallel transport of v (perpendicular to the unit vector t0) to the unit vector t: the rotation about
+    t0 x t that takes t0 to t, P v = c v + b x v + (b.v)/(1+c) b with b = t0 x t, c = t0 . t."""
+    c = _dot(t0, t)
+    b = np.cross(t0, t)
+    return c[..., None] * v + np.cross(b, v) + (_dot(b, v) / (1.0 + c))[..., None] * b
+
+
+class Bending:
+    name = "bending"
+    dissipative = False
+    stateful = True            # carries (t_ref, k_ref) per Gauss point in State.aux
+
+    def __init__(self, model, scale: float = 1.0, twist_relaxation: float | None = None):
+        from .effects import _nonneg
+        from .model import SegmentQuadrature
+        self.model = model
+        self.disc = model.disc
+        scale = _nonneg(self.name, "scale", scale)
+        # s; None: the frame only turns with the yarn (the rest curvature is carried rigidly: a yarn that resists
+        # the curvature plane turning, as a twist-stiff yarn does); tau: it also relaxes towards the current one
+        self.tau = None if twist_relaxation is None else _nonneg(self.name, "twist_relaxation", twist_relaxation)
+        d = self.disc
+        self.quad = SegmentQuadrature.of(d, d.n_gauss)
+        self.kB = (scale * model.EI)[:, None] * self.quad.dl                # (S,G) EI dl, N m^3
+        a0, b0 = self._ab(d.rest_q)
+        A0 = _dot(a0, a0)
+        self.t0 = a0 / np.sqrt(A0)[..., None]
+        self.u0 = np.cross(a0, b0) / (A0 * np.sqrt(A0))[..., None]
+        self.k0n = np.linalg.norm(self.u0, axis=-1)                            # |rest curvature| (1/m)
+        for a in (self.t0, self.u0, self.k0n):
+            a.setflags(write=False)
+        from .assembly import SparseAssembler, block_pattern
+        r, c = block_pattern(d.seg_idx)
+        n3 = 3 * model.n_points
+        self._asm = SparseAssembler(r, c, (n3, n3))
+
+    # ----- frame state ------------------------------------------------------------------------------------------
+    def rest_aux(self):
+        return (self.t0, self.u0)
+
+    def init_aux(self, q):
+        """Frame for a state q that was not reached by stepping (a loaded or carried state): the rest curvature
+        transported from the rest tangent to the current one."""
+        a, _ = self._ab(q)
+        t = a / np.linalg.norm(a, axis=-1)[..., None]
+        return (t, self._orthonormal(transport(self.t0, t, self.u0), t))
+
+    def _orthonormal(self, k, t):
+        k = k - _dot(k, t)[..., None] * t
+        n = np.linalg.norm(k, axis=-1)
+        return k * np.where(n > 0, self.k0n / np.maximum(n, 1e-300), 0.0)[..., None]
+
+    def update_aux(self, aux, q_old, q, dt):
+        """After an accepted step from q_old to q: carry the frame with the segment's best-fit rotation (Kabsch;
+        exact for rigid motions, so a fabric turned in any number of steps carries no spurious bending energy;
+        parallel transport where the old control points are nearly collinear), then turn it about the new tangent
+        towards the current curvature by the fraction (1 - exp(-dt/tau)) (all of it for tau = 0), weighted down
+        where the current curvature is too small to define a direction (inflection points)."""
+        a, b = self._ab(q)
+        A = _dot(a, a)
+        t = a / np.sqrt(A)[..., None]
+        seg = self.disc.seg_idx
+        X0 = q_old[seg] - q_old[seg].mean(axis=1, keepdims=True)
+        X1 = q[seg] - q[seg].mean(axis=1, keepdims=True)
+        U, sv, Vt = np.linalg.svd(np.einsum("ski,skj->sij", X1, X0))
+        d = np.sign(np.linalg.det(np.matmul(U, Vt)))
+        U[:, :, 2] *= d[:, None]
+        R = np.matmul(U, Vt)                                           # (S,3,3): R x_old ~ x_new
+        k_rot = np.einsum("sij,sgj->sgi", R, aux[1])
+        ok = (sv[:, 1] > 1e-6 * sv[:, 0])[:, None, None]               # not collinear: the rotation is defined
+        k = self._orthonormal(np.where(ok, k_rot, transport(aux[0], t, aux[1])), t)
+        if self.tau is None:
+            return (t, k)
+        u = np.cross(a, b) / (A * np.sqrt(A))[..., None]
+        un2 = _dot(u, u)
+        phi = np.arctan2(_dot(np.cross(k, u), t), _dot(k, u))
+        frac = 1.0 if self.tau == 0 else 1.0 - np.exp(-dt / self.tau)
+        w = frac * un2 / (un2 + (0.25 * self.k0n) ** 2 + 1e-300)
+        ang = w * phi
+        k = np.cos(ang)[..., None] * k + np.sin(ang)[..., None] * np.cross(t, k)
+        return (t, self._orthonormal(k, t))
+
+    # ----- energy, force, Hessian -------------------------------------------------------------------------------
+    def _ab(self, q):
+        return self.quad.tangent(q), self.quad.second(q)
+
+    def _residual(self, q, aux):
+        a, b = self._ab(q)
+        A = _dot(a, a)
+        sA = np.sqrt(A)
+        t = a / sA[..., None]
+        t0, v = aux
+        c = _dot(t0, t)
+        bb = np.cross(t0, t)
+        s = _dot(bb, v) / (1.0 + c)
+        k = c[..., None] * v + np.cross(bb, v) + s[..., None] * bb
+        cab = np.cross(a, b)
+        iA15 = 1.0 / (A * sA)
+        u = cab * iA15[..., None]
+        return a, b, A, sA, t, t0, v, c, bb, s, cab, iA15, u - k
+
+    def energy(self, q, t=0.0, aux=None):
+        r = self._residual(q, aux or self.rest_aux())[-1]
+        return 0.5 * float(np.sum(self.kB * _dot(r, r)))
+
+    def evaluate(self, q, ctx, F):
+        a, b, A, sA, t, t0, v, c, bb, s, cab, iA15, r = self._residual(q, self._aux(ctx))
+        # d/da of u: (b x r)/|a|^3 - 3 a (cab.r)/|a|^5 ; of k through t: Jt^T D^T r ; d/db of u: (r x a)/|a|^3
+        DTr = (t0 * _dot(v, r)[..., None] - np.cross(t0, np.cross(v, r))
+               + self._ds(t0, v, c, bb) * _dot(bb, r)[..., None] - s[..., None] * np.cross(t0, r))
+        JtDTr = (DTr - t * _dot(t, DTr)[..., None]) / sA[..., None]
+        ga = np.cross(b, r) * iA15[..., None] - 3.0 * a * (_dot(cab, r) * iA15 / A)[..., None] - JtDTr
+        gb = np.cross(r, a) * iA15[..., None]
+        kB = self.kB[..., None]
+        per = np.matmul(self.quad.W12T, np.concatenate([kB * ga, kB * gb], axis=1))
+        F -= scatter_points(self.disc.seg_idx, per, self.model.n_points)
+        return 0.5 * float(np.sum(self.kB * _dot(r, r)))
+
+    @staticmethod
+    def _ds(t0, v, c, bb):
+        """d s / d t for s = (b.v)/(1+c), b = t0 x t, c = t0.t."""
+        ic = 1.0 / (1.0 + c)
+        return np.cross(v, t0) * ic[..., None] - t0 * (_dot(bb, v) * ic * ic)[..., None]
+
+    def jacobians(self, q, aux):
+        """J_a, J_b (S,G,3,3): d(u - k)/da and d(u - k)/db."""
+        a, b, A, sA, t, t0, v, c, bb, s, cab, iA15, r = self._residual(q, aux)
+        Ju_a = -_skew(b) * iA15[..., None, None] - 3.0 * np.einsum("sgi,sgj->sgij", cab, a) * (iA15 / A)[..., None, None]
+        Ju_b = _skew(a) * iA15[..., None, None]
+        S0 = _skew(t0)
+        D = (np.einsum("sgi,sgj->sgij", v, t0) - np.matmul(_skew(v), S0)
+             + np.einsum("sgi,sgj->sgij", bb, self._ds(t0, v, c, bb)) + s[..., None, None] * S0)
+        Jt = (np.eye(3) - np.einsum("sgi,sgj->sgij", t, t)) / sA[..., None, None]
+        return Ju_a - np.matmul(D, Jt), Ju_b
+
+    def hessian(self, q, ctx, psd=False):
+        Ja, Jb = self.jacobians(q, self._aux(ctx))
+        kB = self.kB[..., None, None]
+        JaT = np.swapaxes(Ja, -1, -2)
+        Haa, Hab, Hbb = kB * (JaT @ Ja), kB * (JaT @ Jb), kB * (np.swapaxes(Jb, -1, -2) @ Jb)
+        W1, W2 = self.quad.W1, self.quad.W2
+        blocks = (np.einsum("sgk,sgl,sgij->sklij", W1, W1, Haa, optimize=True)
+                  + np.einsum("sgk,sgl,sgij->sklij", W1, W2, Hab, optimize=True)
+                  + np.einsum("sgk,sgl,sgji->sklij", W2, W1, Hab, optimize=True)
+                  + np.einsum("sgk,sgl,sgij->sklij", W2, W2, Hbb, optimize=True))
+        return self._asm.assemble(blocks)
+
+    def _aux(self, ctx):
+        aux = getattr(ctx, "aux", None)
+        return aux.get(self.name) if aux and self.name in aux else self.rest_aux()
+
+    def curvature(self, q):
+        a, b = self._ab(q)
+        return np.linalg.norm(np.cross(a, b), axis=-1) / np.linalg.norm(a, axis=-1) ** 3
