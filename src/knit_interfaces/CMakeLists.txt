@@ -13,9 +13,20 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/RestState.msg"
   "msg/YarnState.msg"
   "msg/SimDiagnostics.msg"
+  "msg/MachineInfo.msg"
+  "msg/MachineState.msg"
+  "msg/CarriagePass.msg"
+  "msg/NeedleOp.msg"
+  "msg/RackingChange.msg"
+  "msg/CarrierEvent.msg"
+  "msg/RowDone.msg"
+  "msg/MachineFault.msg"
+  "msg/RowRequest.msg"
+  "msg/RowCommand.msg"
   "srv/StepN.srv"
   "srv/SetPacing.srv"
   "srv/LoadPattern.srv"
+  "srv/SetNextRow.srv"
   DEPENDENCIES std_msgs
 )
 
