@@ -67,9 +67,21 @@ class Twin:
         self.pending[seq] = ev
         out: list[Verdict] = []
         if len(self.pending) > MAX_PENDING:
-            first = min(self.pending)
-            out.append(Verdict("gap", f"events {self.next_seq}..{first - 1} never arrived; continuing at {first}"))
-            self.next_seq = first
+            return out + self.skip_gap()
+        return out + self._drain()
+
+    def skip_gap(self) -> list[Verdict]:
+        """Give up waiting for the missing events: continue at the first one held."""
+        if not self.pending:
+            return []
+        first = min(self.pending)
+        out = [Verdict("gap", f"events {self.next_seq}..{first - 1} never arrived; continuing at {first}")] \
+            if first > self.next_seq else []
+        self.next_seq = first
+        return out + self._drain()
+
+    def _drain(self) -> list[Verdict]:
+        out = []
         while self.next_seq in self.pending:
             out += self._apply(self.pending.pop(self.next_seq))
             self.next_seq += 1
