@@ -27,6 +27,7 @@ STREAM = QoSProfile(depth=10, history=HistoryPolicy.KEEP_LAST, reliability=Relia
 TOPIC_QOS = {rrd_build.TOPIC_TOPOLOGY: LATCHED, rrd_build.TOPIC_REST: LATCHED,
              rrd_build.TOPIC_STATUS: LATCHED, rrd_build.TOPIC_YARN: STREAM,
              rrd_build.TOPIC_DIAG: STREAM}
+TOPIC_QOS.update({t: STREAM for t in rrd_build.MACHINE_TOPICS})  # machine events (knit_machine): volatile
 NODE_NAME = 'knit_rerun_bridge'
 
 

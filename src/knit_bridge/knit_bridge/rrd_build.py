@@ -45,7 +45,12 @@ TOPIC_TYPES = {
     TOPIC_CLOCK: 'rosgraph_msgs/msg/Clock',
     TOPIC_MARKERS: 'visualization_msgs/msg/MarkerArray',
 }
-VISUAL_TOPICS = (TOPIC_TOPOLOGY, TOPIC_REST, TOPIC_YARN, TOPIC_DIAG, TOPIC_STATUS)
+# -- followed machine (knit_machine): faults marked on the fabric, machine state plotted (machine_view.py)
+from . import machine_view  # noqa: E402
+TOPIC_TYPES.update(machine_view.TOPIC_TYPES)
+MACHINE_TOPICS = tuple(machine_view.TOPIC_TYPES)
+# --
+VISUAL_TOPICS = (TOPIC_TOPOLOGY, TOPIC_REST, TOPIC_YARN, TOPIC_DIAG, TOPIC_STATUS) + MACHINE_TOPICS
 
 # list<fixed_size_list<float not null>[3] not null>, written out (the rerun constant is private)
 STRIP_TYPE = pa.list_(pa.field('item', pa.list_(pa.field('item', pa.float32(), nullable=False), 3),
@@ -222,6 +227,7 @@ class SceneLogger:
         self._static_done = False
         self.counts: dict[str, int] = {}
         self._warned: set[str] = set()
+        self.machine = machine_view.MachineView(rec)
 
     # -- time
     def _stamp(self):
@@ -237,7 +243,9 @@ class SceneLogger:
         """Log one message. Raises InputError (after logging it to /status) for bad input."""
         handler = {TOPIC_TOPOLOGY: self.log_topology, TOPIC_REST: self.log_rest_state,
                    TOPIC_YARN: self.log_yarn_state, TOPIC_DIAG: self.log_diagnostics,
-                   TOPIC_STATUS: self.log_status}.get(topic)
+                   TOPIC_STATUS: self.log_status, machine_view.TOPIC_FAULT: self.log_machine_fault,
+                   machine_view.TOPIC_ROW_DONE: self.log_row_done,
+                   machine_view.TOPIC_STATE: self.log_machine_state}.get(topic)
         if handler is None:
             return
         self._static()
@@ -298,6 +306,7 @@ class SceneLogger:
                                     make_default=True)
         self.rest = (int(msg.generation), geo, segment_lengths(seg))
         self.rest_contacts = contacts
+        self.machine.on_rest_state(msg, geo.offsets)
         self._stamp()
         flat, offs = geo.polylines(self.per_segment)
         self.rec.log('/world/rest/yarns', rr.LineStrips3D(
@@ -342,6 +351,8 @@ class SceneLogger:
             pos = geo.evaluate(start, yarn, u)
             self.rec.log('/world/contacts', rr.Points3D(
                 pos, radii=np.float32(0.5 * np.median(radius)), colors=np.uint32(CONTACT_COLOR)))
+        if rest_ok:
+            self.machine.on_yarn_state(geo.points, geo.offsets, float(np.median(radius)))
 
     def log_diagnostics(self, msg) -> None:
         where = f'{TOPIC_DIAG} sim_time {msg.sim_time}'
@@ -383,3 +394,18 @@ class SceneLogger:
                   (f':{msg.column}' if msg.column else '') + ')'
         code = f' {msg.code}:' if msg.code else ''
         self.rec.log('/status', rr.TextLog(f'[{msg.node}]{code} {msg.message}{loc}', level=level))
+
+    # -- followed machine
+    def log_machine_fault(self, msg) -> None:
+        self._stamp()
+        level = 'WARN' if int(msg.severity) == 0 else 'ERROR'
+        self.rec.log('/status', rr.TextLog(self.machine.on_fault(msg), level=level))
+
+    def log_row_done(self, msg) -> None:
+        self._stamp()
+        self.rec.log('/status', rr.TextLog(f'[machine] row {msg.row} done: {msg.loops} loops'
+                                           + (' (last row)' if msg.last_row else ''), level='INFO'))
+
+    def log_machine_state(self, msg) -> None:
+        self._stamp()
+        self.machine.on_state(msg)

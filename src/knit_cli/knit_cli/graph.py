@@ -40,6 +40,19 @@ DEFAULT_GRAPH: List[GraphNode] = [
 ]
 
 
+# A scene with a `machine:` section follows a knitting machine: the machine node and the twin take the pattern
+# node's place (knit_machine); the rest of the graph is the same.
+MACHINE_NODES = {
+    'virtual': GraphNode('virtual_machine', module='knit_machine.virtual_machine_node'),
+    'ayab': GraphNode('ayab', module='knit_machine.ayab_node'),
+}
+
+
+def machine_graph(source: str = 'virtual') -> List[GraphNode]:
+    twin = GraphNode('machine_twin', module='knit_machine.machine_twin_node')
+    return [MACHINE_NODES[source], twin] + [n for n in DEFAULT_GRAPH if n.name != 'pattern']
+
+
 class GraphError(ValueError):
     """A graph or parameter file the user gave is not usable; the message says why."""
 

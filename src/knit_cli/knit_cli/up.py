@@ -14,8 +14,10 @@ with [node]. Ctrl-C or SIGTERM shuts the graph down: SIGINT, then SIGTERM, then 
 that is still running after the timeouts. If a node dies on its own, knit up names it, stops the
 others and exits with status 1. Children never outlive knit up, even if it is SIGKILLed.
 
-Default graph: pattern, rest_state, sim, rerun, recorder. A node whose module is not installed
-stops knit up before anything starts; use --only to run the rest.
+Default graph: pattern, rest_state, sim, rerun, recorder. A scene with a `machine:` section
+(follow_machine) runs virtual_machine (or ayab), machine_twin, rest_state, sim, rerun, recorder
+instead. A node whose module is not installed stops knit up before anything starts; use --only
+to run the rest.
 """
 
 EPILOG = """\
@@ -67,7 +69,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     try:
-        nodes = graph.load_graph_file(args.graph) if args.graph else list(graph.DEFAULT_GRAPH)
+        nodes = graph.load_graph_file(args.graph) if args.graph else _product_graph(args.scene)
         nodes = graph.select(nodes, None if args.only is None else args.only.split(','))
         params_files = [os.path.abspath(f) for f in args.params_file]
         for f in params_files:
@@ -107,6 +109,19 @@ def run(args: argparse.Namespace) -> int:
     finally:
         if scene_params:
             os.unlink(scene_params)
+
+
+def _product_graph(scene):
+    """The default graph, or the machine graph for a scene that follows a machine (an unreadable scene is
+    reported later, where its parameters are written)."""
+    try:
+        from knit_sim.scene import load_scene
+        machine = load_scene(scene).machine
+    except (ImportError, ValueError, OSError):
+        machine = {}
+    if machine:
+        return graph.machine_graph(machine.get('source', 'virtual'))
+    return list(graph.DEFAULT_GRAPH)
 
 
 def _scene_params_file(scene):

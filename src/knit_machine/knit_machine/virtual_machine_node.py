@@ -71,7 +71,7 @@ class VirtualMachineNode(Node):
         self._last, self._announced_done = None, False
         self._waiting_since = time.monotonic()
         self.out.publish(self.vm.start_events())
-        self.status.ok(f"job {source}: {program.rows} rows of a {program.fmt} program, "
+        self.status.ok(f"job {source}: {program.rows} rows ({program.fmt} program), "
                        f"{pace.carriage_speed:g} m/s, >= {pace.row_time:g} s per pass, faults {[f.kind for f in faults]}",
                        source=source)
 

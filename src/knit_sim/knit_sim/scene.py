@@ -19,6 +19,9 @@ A scene is YAML with these top-level keys (all SI units; anything else is an err
       output_rate: 30.0             # Hz of published yarn states
       real_time_factor: 1.0         # sim seconds per wall second; 0 = as fast as possible
       reaction_forces: false        # report the force of pins / prescribed motion on the fabric (N)
+    machine:                        # optional: follow a knitting machine instead of a pattern (knit_machine):
+      source: virtual               #   virtual (knits `pattern` at the pace below) or ayab (a serial device)
+      carriage_speed: 0.5           #   m/s; any other key is a parameter of that machine node
 
 Validation here is structural (keys, types, ranges of `run`, effect and integrator names against the registries
 passed in); each module validates its own parameters when the model is built and its errors are re-raised naming
@@ -34,9 +37,11 @@ from importlib import resources
 import yaml
 
 DEFAULT_SCENE = "hanging_swatch"
-_TOP = {"name", "description", "pattern", "geometry", "material", "effects", "integrator", "run"}
+_TOP = {"name", "description", "pattern", "geometry", "material", "effects", "integrator", "run",
+        "machine"}
 _RUN = {"duration": 10.0, "output_rate": 30.0, "real_time_factor": 1.0, "reaction_forces": False}
 MAX_SCENE_BYTES = 256 * 1024
+MACHINE_SOURCES = ("virtual", "ayab")  # knit_machine nodes a scene's `machine:` can name
 
 
 class SceneError(ValueError):
@@ -69,6 +74,7 @@ class Scene:
     real_time_factor: float           # 0 = as fast as possible
     description: str = ""
     reaction_forces: bool = False     # report clamp reaction forces in the diagnostics
+    machine: dict = field(default_factory=dict)  # knit_machine: {} = a pattern; else what machine to follow
 
     def effect(self, name: str) -> EffectSpec | None:
         return next((e for e in self.effects if e.name == name), None)
@@ -172,20 +178,34 @@ def parse_scene(raw: str | bytes, *, source: str = "<text>", effect_names=None, 
     if run["output_rate"] <= 0:
         raise SceneError("must be > 0 Hz", source=source, key="run.output_rate")
 
+    # -- machine twin (knit_machine): the machine node's parameters; knit up picks the machine graph
+    machine = mapping("machine")
+    if machine and machine.get("source", "virtual") not in MACHINE_SOURCES:
+        raise SceneError(f"unknown machine source {machine.get('source')!r} ({', '.join(MACHINE_SOURCES)})",
+                         source=source, key="machine.source")
+    # --
     name = str(doc.get("name") or os.path.splitext(os.path.basename(source))[0])
     return Scene(name=name, source=source, pattern=pattern, geometry=mapping("geometry"),
                  material=mapping("material"), effects=tuple(effects), integrator=integrator,
                  duration=float(run["duration"]), output_rate=float(run["output_rate"]),
                  real_time_factor=float(run["real_time_factor"]), description=str(doc.get("description") or ""),
-                 reaction_forces=run["reaction_forces"])
+                 reaction_forces=run["reaction_forces"], machine=machine)
 
 
 def node_parameters(scene: Scene) -> dict:
     """ROS 2 parameter-file content that makes the graph's nodes run this scene."""
     pattern = {"pattern_file": scene.pattern["file"]} if "file" in scene.pattern else \
         {"tying": scene.pattern["tying"], "pattern_file": ""}
-    return {
+    out = {
         "pattern": {"ros__parameters": pattern},
         "rest_state": {"ros__parameters": dict(scene.geometry)},
         "sim": {"ros__parameters": {"scene": scene.source}},
     }
+    # -- machine twin (knit_machine): the machine node knits the scene's pattern
+    if scene.machine:
+        params = {k: v for k, v in scene.machine.items() if k != "source"}
+        node = "ayab" if scene.machine.get("source") == "ayab" else "virtual_machine"
+        out[node] = {"ros__parameters": {**pattern, **params}}
+        out["machine_twin"] = {"ros__parameters": {"gap_timeout": 2.0}}
+    # --
+    return out
