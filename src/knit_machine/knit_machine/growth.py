@@ -49,6 +49,7 @@ class Twin:
         self.errors: list[str] = []
         self.lines: list[str] = [";!knitout-2", ";;Carriers: " + " ".join(profile.carriers)]
         self._pass_open = False
+        self._deferred: list[str] = []  # knitout drops met inside a knitting pass (written at its end)
         self._pass_kind = None
         self._row_started = False
         self._dir = 1
@@ -105,6 +106,7 @@ class Twin:
                     if self._row_started:
                         m.end_row()
                     self._pass_open = self._row_started = False
+                    self._flush()
             elif ev.kind == "op":
                 return self._op(d)
             elif ev.kind == "rack":
@@ -143,14 +145,24 @@ class Twin:
             m.drop(bed, n, 0, 0)
         elif op != MISS:
             raise PatternError(f"unknown needle operation code {op}", code="bad-op", source=self.source)
-        self.lines.append(_knitout_line(d))
+        if op == DROP and self._row_started:
+            # knitout has no drop inside a knitting pass (a drop ends a row there); the needle is not worked again
+            # in this pass, so writing the drop at the pass end describes the same fabric
+            self._deferred.append(_knitout_line(d))
+        else:
+            self.lines.append(_knitout_line(d))
         return []
+
+    def _flush(self):
+        self.lines += self._deferred
+        self._deferred = []
 
     def _row_done(self, d: dict) -> Verdict:
         m = self.machine
         if self._row_started:  # RowDone before the pass END: the row is over all the same
             m.end_row()
             self._row_started = False
+            self._flush()
         if not m.l_row:
             return Verdict("error", f"row {d.get('row')} done but no loop has been formed yet")
         self.topology = m.finish(fmt="knitout", gauge=self.profile.gauge, header={"machine": self.profile.model})

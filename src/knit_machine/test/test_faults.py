@@ -1,0 +1,110 @@
+"""Faults on request: the twin stays consistent (a valid topology of what the machine really did)."""
+import knit_topology as kt
+from knit_machine import program as P
+from knit_machine.events import CRITICAL, ERROR, PAUSED, RECOVERABLE, WARNING, MachineProfile, parse_fault
+from knit_machine.virtual import VirtualMachine
+
+from machine_testutil import FAST, knit, rib2x2_knitout
+
+JERSEY = "g*10\n" * 8
+
+
+def test_dropped_stitch_grows_the_fabric_the_machine_made():
+    program = P.from_alphabet(JERSEY)
+    vm, twin, events, verdicts, _ = knit(program, ["dropped_stitch:row=3:needle=4"])
+    assert vm.done
+    faults = [e for e in events if e.kind == "fault"]
+    assert [(f.data["severity"], f.data["code"], f.data["row"], f.data["needle"]) for f in faults] == \
+        [(WARNING, "DROPPED_LOOP", 3, 4)]
+    # what happened, as knitout: row 3 drops f4 instead of knitting it
+    lines = [ln for ln in program.text.splitlines()]
+    expected = kt.parse_knitout(twin.knitout())
+    assert kt.same_fabric(twin.topology, expected)
+    assert "drop f4" in twin.knitout()
+    held_before = [lp.id for lp in twin.topology.loops if lp.row == 2 and lp.needle == 4]
+    assert held_before and held_before[0] in twin.topology.unconsumed      # the loop that fell is a live loop
+    row3 = [lp for lp in twin.topology.loops if lp.row == 3]
+    assert len(row3) == 9 and 4 not in {lp.needle for lp in row3}
+    row4_at_4 = [lp for lp in twin.topology.loops if lp.row == 4 and lp.needle == 4]
+    assert row4_at_4 and row4_at_4[0].through == ()                       # knitting on goes on an empty needle
+    assert len(twin.topology.rows) == 8 and len(lines) == 8
+
+
+def test_carrier_jam_mid_row_pauses_and_leaves_the_last_rows_intact():
+    program = P.from_knitout(rib2x2_knitout(width=8, rows=6))
+    vm, twin, events, verdicts, _ = knit(program, ["carrier_jam:row=3:needle=5"])
+    assert vm.state == PAUSED
+    fault = [e for e in events if e.kind == "fault"][-1].data
+    assert (fault["severity"], fault["code"], fault["row"], fault["needle"]) == (RECOVERABLE, "CARRIER_JAM", 3, 5)
+    # mid-row: some needle ops of row 3 are done, but the twin serves the 3 complete rows
+    assert any(e.kind == "op" and e.data["row"] == 3 for e in events)
+    assert twin.rows_done == 3 and not twin.errors
+    assert kt.same_fabric(twin.topology, kt.parse_knitout(rib2x2_knitout(width=8, rows=3)))
+    # resume finishes the row and the job: the fabric is the program's
+    assert vm.resume() == "resumed"
+    while not vm.done:
+        verdicts += twin.feed_all(vm.advance(0.02))
+    assert kt.fabric_diff(twin.topology, program.topology) == ""
+
+
+def test_rack_beyond_the_limit_stops_the_machine_without_corrupting_the_twin():
+    program = P.load_named("cable")
+    vm, twin, events, _, _ = knit(program, ["rack_beyond_limit:row=2"])
+    assert vm.state == ERROR
+    fault = [e for e in events if e.kind == "fault"][-1].data
+    assert (fault["severity"], fault["code"]) == (CRITICAL, "RACK_OUT_OF_RANGE") and "limit" in fault["message"]
+    assert twin.rows_done == 2 and twin.machine.rack == 0.0
+    assert vm.resume() == "resumed"     # the bad racking is skipped
+    while not vm.done:
+        twin.feed_all(vm.advance(0.02))
+    assert kt.fabric_diff(twin.topology, program.topology) == ""
+
+
+def test_a_program_racking_past_the_machines_limit_aborts_the_job():
+    program = P.load_named("cable")                      # racks by 2
+    narrow = MachineProfile(carriers=("1",), max_rack=1.0)
+    vm, twin, events, _, _ = knit(program, profile=narrow)
+    assert vm.state == ERROR and "job" in vm.fault_message
+    assert vm.resume().startswith("cannot resume")
+    rows = twin.rows_done
+    assert twin.topology is not None and len(twin.topology.rows) == rows and not twin.errors
+    assert vm.advance(1.0) == []
+
+
+def test_events_out_of_order_and_duplicated_give_the_same_twin():
+    program = P.from_knitout(rib2x2_knitout())
+    _, twin, events, _, _ = knit(program)
+    from knit_machine.growth import Twin
+    shuffled = Twin()
+    seq = [e for e in events if "seq" in e.data]
+    info = [e for e in events if e.kind == "info"]
+    order = info + seq[1::2] + seq[0::2] + seq[:5]   # odd first, then even, then some again
+    shuffled.feed_all(order)
+    assert kt.same_fabric(shuffled.topology, twin.topology)
+
+
+def test_an_impossible_operation_is_reported_and_skipped():
+    from knit_machine.events import Event
+    from knit_machine.growth import Twin
+    t = Twin()
+    bad = Event("op", {"seq": 1, "op": 4, "bed": 0, "needle": 3, "target_bed": 1, "target_needle": 3,
+                       "carriers": [], "direction": 0, "pass_id": 0, "row": 0, "source_line": 0})
+    v = t.feed(bad)
+    assert v[0].kind == "error" and "empty" in v[0].message and t.next_seq == 2
+
+
+def test_fault_specs_are_checked():
+    assert parse_fault("carrier_jam:row=2").needle is None
+    for bad in ("jam:row=1", "dropped_stitch", "dropped_stitch:row=x", "carrier_jam:row=1:col=2"):
+        try:
+            parse_fault(bad)
+        except ValueError as e:
+            assert bad.split(":")[0] in str(e) or "row" in str(e)
+        else:
+            raise AssertionError(f"{bad} accepted")
+
+
+def test_unfaulted_run_is_untouched_by_fault_free_profile():
+    program = P.from_alphabet(JERSEY)
+    vm = VirtualMachine(program, FAST)
+    assert vm.faults == [] and vm.state_sample()["state"] == 2
