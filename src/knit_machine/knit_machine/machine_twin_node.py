@@ -29,6 +29,8 @@ class MachineTwinNode(Node):
     def __init__(self):
         super().__init__("machine_twin")
         self.declare_parameter("gap_timeout", 2.0)   # s to wait for a missing event before skipping it
+        # The cast-on row alone has no pull-through (nothing binds it, the sim refuses it): publish from this row on.
+        self.declare_parameter("min_rows", 2)
         self.status = StatusReporter(self)
         self.twin = Twin()
         self.generation = 0
@@ -64,7 +66,8 @@ class MachineTwinNode(Node):
     def _handle(self, verdicts):
         for v in verdicts:
             if v.kind == "row":
-                self._publish(v)
+                if len(v.topology.rows) >= int(self.get_parameter("min_rows").value):
+                    self._publish(v)
             elif v.kind == "fault":
                 d = v.data
                 where = f"row {d['row']}" + (f", needle {'fb'[d['bed']]}{d['needle']}" if d["has_needle"] else "")

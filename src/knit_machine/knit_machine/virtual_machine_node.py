@@ -18,7 +18,7 @@ from knit_interfaces.srv import LoadPattern, SetNextRow
 from knit_ros.node import StatusReporter, run
 
 from . import program as prog_mod
-from .events import DONE, ERROR, PAUSED, MachineProfile, parse_fault
+from .events import DONE, PAUSED, SEQUENCED, MachineProfile, parse_fault
 from .nodeutil import EventPublisher, state_name
 from .virtual import Pace, VirtualMachine
 
@@ -39,7 +39,8 @@ class VirtualMachineNode(Node):
         d("faults", [""])                # e.g. ['dropped_stitch:row=5:needle=3', 'carrier_jam:row=8']
         d("rate", 50.0)                  # Hz of the machine clock tick
         d("state_rate", 20.0)            # Hz of MachineState samples
-        d("start_timeout", 10.0)         # s to wait for a subscriber of row_done before knitting anyway
+        d("min_subscribers", 1)          # machine events are not latched: wait for this many subscribers on every
+        d("start_timeout", 10.0)         # event topic (twin, recorder, rerun), at most this long (s), then knit
         self.status = StatusReporter(self)
         self.out = EventPublisher(self, self.status)
         self.vm: VirtualMachine | None = None
@@ -81,8 +82,9 @@ class VirtualMachineNode(Node):
             return
         now = time.monotonic()
         if self._last is None:  # wait for the twin (machine events are not latched)
-            if self.out.pubs["row_done"].get_subscription_count() == 0 and \
-                    now - self._waiting_since < float(self.get_parameter("start_timeout").value):
+            want = int(self.get_parameter("min_subscribers").value)
+            have = min(self.out.pubs[k].get_subscription_count() for k in SEQUENCED)
+            if have < want and now - self._waiting_since < float(self.get_parameter("start_timeout").value):
                 return
             self._last = now
         before = vm.state

@@ -1,0 +1,65 @@
+"""Follow a machine end to end: `knit up follow_machine` runs the virtual machine and the twin as processes,
+the twin grows /knit/topology row by row, the recorder bags the machine events, and the bag re-grows the same
+fabric."""
+import signal
+
+import numpy as np
+
+import knit_topology as kt
+from knit_interfaces.msg import RowDone, Topology
+from knit_machine.replay import bag_events, regrow
+from knit_ros.msgconv import arrays
+from knit_ros.qos import LATCHED, TOPOLOGY
+from knit_ros.testing import Probe
+from knit_topology import convert
+
+PARAMS = """
+virtual_machine:
+  ros__parameters:
+    tying: jersey
+    row_time: 0.05
+    carriage_speed: 2.0
+    faults: ["dropped_stitch:row=3:needle=4"]
+    min_subscribers: 2
+recorder:
+  ros__parameters:
+    bag_dir: {bag}
+"""
+
+
+def test_follow_machine_grows_row_by_row_and_the_bag_regrows_it(tmp_path, knit_up, ros):
+    bag = tmp_path / "session"
+    params = tmp_path / "params.yaml"
+    params.write_text(PARAMS.format(bag=bag))
+    probe = Probe()
+    try:
+        probe.subscribe(Topology, TOPOLOGY, LATCHED)
+        probe.subscribe(RowDone, "/knit/machine/row_done", __import__("knit_machine.nodeutil").nodeutil.EVENTS)
+        graph = knit_up("follow_machine", "--only", "virtual_machine,machine_twin,recorder",
+                        "--params-file", str(params))
+        graph.wait_for(1, "job done", timeout=60)
+        probe.wait_for(lambda: [m for m in probe.messages(TOPOLOGY) if len(m.row_direction) == 8], 30,
+                       "the topology of all 8 rows")
+    finally:
+        topos = probe.messages(TOPOLOGY)
+        probe.close()
+    graph.proc.send_signal(signal.SIGINT)
+    rc, out = graph.finish()
+    assert rc == 0, out
+    assert "[machine_twin]" in out and "DROPPED_LOOP at row 3, needle f4" in out
+    live = topos[-1]
+    assert live.source == "machine:virtual" and live.format == "knitout"
+    rows = [len(m.row_direction) for m in topos]
+    # row by row (the probe may join after the first ones: the topology is latched, so it gets the last)
+    assert rows[-1] == 8 and rows[0] >= 2 and all(b - a == 1 for a, b in zip(rows, rows[1:])), rows
+    assert [m.generation for m in topos] == list(range(topos[0].generation, topos[0].generation + len(topos)))
+    # the bag replays to the same final state
+    events = bag_events(bag)
+    assert {e.kind for e in events} >= {"info", "pass", "op", "row_done", "fault", "carrier"}
+    twin, verdicts = regrow(events)
+    assert not twin.errors and [v.kind for v in verdicts].count("row") == 8
+    replayed = convert.to_fields(twin.topology)
+    got = arrays(live)
+    for key in convert.ARRAYS:
+        np.testing.assert_array_equal(replayed[key], got[key], err_msg=key)
+    assert kt.same_fabric(kt.parse_knitout(live.pattern_text), twin.topology)
