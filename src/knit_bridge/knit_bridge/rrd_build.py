@@ -228,6 +228,7 @@ class SceneLogger:
         self.counts: dict[str, int] = {}
         self._warned: set[str] = set()
         self.machine = machine_view.MachineView(rec)
+        self._aimed_size = 0.0      # m, size of the fabric the default camera was aimed at
 
     # -- time
     def _stamp(self):
@@ -300,8 +301,10 @@ class SceneLogger:
             if not np.all(np.isfinite(u)):
                 raise InputError(f'{where}: non-finite binding contact parameter u')
             contacts = (yarn, segj, np.clip(u, 0.0, 1.0))
-        if self.rest is None:  # first fabric: aim the default camera at it
-            pts = _np(msg.yarns.points, np.float64).reshape(-1, 3)
+        pts = _np(msg.yarns.points, np.float64).reshape(-1, 3)
+        size = float(np.max(pts.max(axis=0) - pts.min(axis=0))) if len(pts) else 0.0
+        if self.rest is None or size > 1.25 * self._aimed_size:  # first fabric, or it grew (a followed machine):
+            self._aimed_size = size                                # aim the default camera at it
             self.rec.send_blueprint(blueprint((pts.min(axis=0), pts.max(axis=0))), make_active=False,
                                     make_default=True)
         self.rest = (int(msg.generation), geo, segment_lengths(seg))
