@@ -21,7 +21,7 @@ from knit_ros.node import StatusReporter, run
 from . import program as prog_mod
 from .ayab_host import AyabHost, rows_from_program
 from .ayab_link import AyabLink
-from .events import DONE
+from .events import DONE, SEQUENCED
 from .nodeutil import EventPublisher
 
 
@@ -39,6 +39,8 @@ class AyabNode(Node):
         d("gauge", 4.5)                 # needles per inch (KH9xx standard gauge: 4.5 mm pitch)
         d("poll_rate", 200.0)           # Hz of serial polling
         d("state_rate", 20.0)           # Hz of MachineState samples
+        d("min_subscribers", 1)         # machine events are not latched: open the device once this many listen on
+        d("start_timeout", 10.0)        # every event topic (twin, recorder, rerun), or after this long (s)
         g = lambda n: self.get_parameter(n).value  # noqa: E731
         self.status = StatusReporter(self)
         self.out = EventPublisher(self, self.status)
@@ -55,17 +57,28 @@ class AyabNode(Node):
             self.status.error(getattr(exc, "code", "bad_job"), f"no job: {exc}", source=g("pattern_file") or g("tying"))
             return
         self.link = AyabLink(g("port"), host)
-        self.out.publish(self.link.open())
-        if not self.link.error:
-            self.status.ok(f"{g('machine')} on {g('port')}: {len(rows)} pattern rows, needles {host.start}..{host.stop}, "
-                           f"{cam} cam; waiting for the firmware", source=g("port"))
+        self._job = f"{g('machine')} on {g('port')}: {len(rows)} pattern rows, needles {host.start}..{host.stop}, {cam} cam"
+        self._opened = False
+        self._since = time.monotonic()
         self.create_service(Trigger, "~/pause", self._srv_pause)
         self.create_service(Trigger, "~/resume", self._srv_resume)
         self.create_service(SetNextRow, "~/set_next_row", self._srv_next_row)
         self.create_timer(1.0 / float(g("poll_rate")), self._poll)
         self.create_timer(1.0 / float(g("state_rate")), self._state)
 
+    def _open(self):
+        want = int(self.get_parameter("min_subscribers").value)
+        have = min(self.out.pubs[k].get_subscription_count() for k in SEQUENCED)
+        if have < want and time.monotonic() - self._since < float(self.get_parameter("start_timeout").value):
+            return
+        self._opened = True
+        self.out.publish(self.link.open())
+        if not self.link.error:
+            self.status.ok(f"{self._job}; waiting for the firmware", source=self.link.port)
+
     def _poll(self):
+        if self.link is not None and not self._opened:
+            self._open()
         if self.link is None or self.link.serial is None:
             return
         self.out.publish(self.link.poll(time.monotonic()))
