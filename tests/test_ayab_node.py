@@ -13,7 +13,7 @@ from knit_topology import convert
 SCENE = """
 name: follow_ayab
 pattern: {{file: ten.knit}}
-machine: {{source: ayab, port: "{port}", machine: KH910, start_needle: 0}}
+machine: {{source: ayab, port: "{port}", machine: KH910, start_needle: 0, start_timeout: 90.0}}
 geometry: {{yarn_mode: continuous}}
 material: {{EA: 20.0, EI: 5.0e-8}}
 effects: [gravity, stretching, bindings, {{pins: {{select: top_row}}}}]

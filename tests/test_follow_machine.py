@@ -20,7 +20,8 @@ virtual_machine:
     row_time: 0.05
     carriage_speed: 2.0
     faults: ["dropped_stitch:row=3:needle=4"]
-    min_subscribers: 2
+    min_subscribers: 2             # the twin and the recorder (events are volatile)
+    start_timeout: 90.0            # s; on a loaded machine the recorder may take long to subscribe
 recorder:
   ros__parameters:
     bag_dir: {bag}

@@ -46,9 +46,8 @@ class MachineTwinNode(Node):
     def _on_event(self, kind, msg):
         try:
             ev = ros_io.from_msg(kind, msg)
-            if kind == "info":
+            if kind == "info":  # a new job (or machine): the twin starts over, generations go on counting
                 self.model = ev.data.get("model") or "machine"
-                self.generation = 0
             self._handle(self.twin.feed(ev))
         except Exception as exc:  # noqa: BLE001 - a bad event never stops the twin
             self.status.error("bad_event", f"{kind} event refused: {exc}", source=ros_io.topic(kind),

@@ -23,6 +23,9 @@ from .nodeutil import EventPublisher, state_name
 from .virtual import Pace, VirtualMachine
 
 
+JOB_DELAY = 0.5  # s
+
+
 class VirtualMachineNode(Node):
     def __init__(self):
         super().__init__("virtual_machine")
@@ -84,7 +87,9 @@ class VirtualMachineNode(Node):
         if self._last is None:  # wait for the twin (machine events are not latched)
             want = int(self.get_parameter("min_subscribers").value)
             have = min(self.out.pubs[k].get_subscription_count() for k in SEQUENCED)
-            if have < want and now - self._waiting_since < float(self.get_parameter("start_timeout").value):
+            waited = now - self._waiting_since
+            # a new job starts JOB_DELAY s after its MachineInfo, so a twin resets before its first event arrives
+            if waited < JOB_DELAY or (have < want and waited < float(self.get_parameter("start_timeout").value)):
                 return
             self._last = now
         before = vm.state

@@ -9,7 +9,7 @@ machine:
   carriage_speed: 0.5            # m/s
   row_time: 2.0                  # s per pass (the sim rebuilds its model once per row)
   faults: ["dropped_stitch:row=12:needle=10"]   # a realistic fault, marked in the rerun view
-  min_subscribers: 3             # twin, rerun and recorder hear every event (waits at most start_timeout s)
+  min_subscribers: 2             # twin and recorder hear every event (waits at most start_timeout s)
 geometry:                        # knit_geometry.GeometryParams, SI units
   yarn_mode: continuous
   needle_pitch: 2.54e-3          # m (10 gauge)
