@@ -57,7 +57,8 @@ class AyabNode(Node):
             self.status.error(getattr(exc, "code", "bad_job"), f"no job: {exc}", source=g("pattern_file") or g("tying"))
             return
         self.link = AyabLink(g("port"), host)
-        self._job = f"{g('machine')} on {g('port')}: {len(rows)} pattern rows, needles {host.start}..{host.stop}, {cam} cam"
+        self._job = (f"{g('machine')} on {g('port')}: {len(rows)} pattern rows, needles {host.start}..{host.stop}, "
+                     f"{cam} cam")
         self._opened = False
         self._since = time.monotonic()
         self.create_service(Trigger, "~/pause", self._srv_pause)

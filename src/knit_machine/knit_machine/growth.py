@@ -15,8 +15,8 @@ from knit_topology.errors import PatternError
 from knit_topology.machine import BACK, FRONT, Machine
 from knit_topology.model import Topology
 
-from .events import (CARRIER_OPS, DROP, END, KIND_KNIT, KNIT, MISS, OP_NAMES, SEQUENCED, SPLIT, START, TUCK,
-                     XFER, Event, MachineProfile)
+from .events import (CARRIER_OPS, DROP, KNIT, MISS, OP_NAMES, SEQUENCED, SPLIT, START, TUCK, XFER, Event,
+                     MachineProfile)
 
 MAX_PENDING = 100000  # events held for a missing seq before the twin gives up waiting (a lost message)
 

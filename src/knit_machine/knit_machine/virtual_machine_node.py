@@ -19,7 +19,7 @@ from knit_ros.node import StatusReporter, run
 
 from . import program as prog_mod
 from .events import DONE, PAUSED, SEQUENCED, MachineProfile, parse_fault
-from .nodeutil import EventPublisher, state_name
+from .nodeutil import EventPublisher
 from .virtual import Pace, VirtualMachine
 
 
@@ -56,7 +56,8 @@ class VirtualMachineNode(Node):
             program = prog_mod.load_file(path) if path else prog_mod.load_named(g("tying"))
             self._load(program, path or f"<tying:{g('tying')}>")
         except (ValueError, OSError, KeyError) as exc:  # PatternError is a ValueError
-            self.status.error(getattr(exc, "code", "bad_job"), f"no job: {exc}", source=g("pattern_file") or g("tying"))
+            self.status.error(getattr(exc, "code", "bad_job"), f"no job: {exc}",
+                              source=g("pattern_file") or g("tying"))
         self.create_service(Trigger, "~/pause", self._srv_pause)
         self.create_service(Trigger, "~/resume", self._srv_resume)
         self.create_service(SetNextRow, "~/set_next_row", self._srv_next_row)
@@ -69,8 +70,9 @@ class VirtualMachineNode(Node):
         pace = Pace(float(g("carriage_speed")), float(g("row_time")), int(g("margin")))
         faults = [parse_fault(f) for f in g("faults") if f]
         lo, hi = program.width()
-        profile = MachineProfile(model=g("model"), gauge=float(g("gauge")), needles_per_bed=int(g("needles_per_bed")),
-                                 min_needle=min(lo, 0), carriers=program.carriers or ("1",), max_rack=float(g("max_rack")))
+        profile = MachineProfile(model=g("model"), gauge=float(g("gauge")),
+                                 needles_per_bed=int(g("needles_per_bed")), min_needle=min(lo, 0),
+                                 carriers=program.carriers or ("1",), max_rack=float(g("max_rack")))
         self.vm = VirtualMachine(program, pace, profile, faults)
         self._last, self._announced_done = None, False
         self._waiting_since = time.monotonic()

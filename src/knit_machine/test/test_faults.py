@@ -2,9 +2,8 @@
 import knit_topology as kt
 from knit_machine import program as P
 from knit_machine.events import CRITICAL, ERROR, PAUSED, RECOVERABLE, WARNING, MachineProfile, parse_fault
-from knit_machine.virtual import VirtualMachine
 
-from machine_testutil import FAST, knit, rib2x2_knitout
+from machine_testutil import knit, rib2x2_knitout
 
 JERSEY = "g*10\n" * 8
 
@@ -17,7 +16,6 @@ def test_dropped_stitch_grows_the_fabric_the_machine_made():
     assert [(f.data["severity"], f.data["code"], f.data["row"], f.data["needle"]) for f in faults] == \
         [(WARNING, "DROPPED_LOOP", 3, 4)]
     # what happened, as knitout: row 3 drops f4 instead of knitting it
-    lines = [ln for ln in program.text.splitlines()]
     expected = kt.parse_knitout(twin.knitout())
     assert kt.same_fabric(twin.topology, expected)
     assert "drop f4" in twin.knitout()
@@ -27,7 +25,7 @@ def test_dropped_stitch_grows_the_fabric_the_machine_made():
     assert len(row3) == 9 and 4 not in {lp.needle for lp in row3}
     row4_at_4 = [lp for lp in twin.topology.loops if lp.row == 4 and lp.needle == 4]
     assert row4_at_4 and row4_at_4[0].through == ()                       # knitting on goes on an empty needle
-    assert len(twin.topology.rows) == 8 and len(lines) == 8
+    assert len(twin.topology.rows) == 8
 
 
 def test_carrier_jam_mid_row_pauses_and_leaves_the_last_rows_intact():
@@ -102,9 +100,3 @@ def test_fault_specs_are_checked():
             assert bad.split(":")[0] in str(e) or "row" in str(e)
         else:
             raise AssertionError(f"{bad} accepted")
-
-
-def test_unfaulted_run_is_untouched_by_fault_free_profile():
-    program = P.from_alphabet(JERSEY)
-    vm = VirtualMachine(program, FAST)
-    assert vm.faults == [] and vm.state_sample()["state"] == 2

@@ -27,7 +27,6 @@ def test_sim_grows_one_row_per_row_done_and_keeps_the_knitted_rows_moving():
     for r, topo in enumerate(topos[1:], start=1):
         fields = kg.to_fields(kg.build_rest_state(topo, params))
         rest_pts = np.asarray(fields["yarns"]["points"]).reshape(-1, 3)
-        steps0 = runner.sim.steps if runner.ready else 0
         carried = runner.load_rest(fields)
         m = runner.model
         assert m.n_points == len(rest_pts)
@@ -48,7 +47,6 @@ def test_sim_grows_one_row_per_row_done_and_keeps_the_knitted_rows_moving():
         if r:
             assert not np.allclose(q, rest_pts)   # it hangs and moves: not a fresh rest state
         prev_q, prev_rest = q.copy(), rest_pts
-        del steps0
     assert abs(runner.sim.state.t - 5 * STEPS_PER_ROW * runner.sim.dt) < 1e-9
 
 
