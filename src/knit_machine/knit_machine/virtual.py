@@ -242,6 +242,8 @@ class VirtualMachine:
                 self.faults.remove(f)
                 if f.needle is None:
                     f.needle = mid
+                elif f.needle not in loop_needles:  # the fault happens at the worked needle nearest the one asked
+                    f.needle = min(loop_needles, key=lambda n: abs(n - f.needle))
 
         def start():
             pid_holder["id"] = self.pass_id

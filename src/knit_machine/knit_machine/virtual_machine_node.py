@@ -73,6 +73,10 @@ class VirtualMachineNode(Node):
         profile = MachineProfile(model=g("model"), gauge=float(g("gauge")),
                                  needles_per_bed=int(g("needles_per_bed")), min_needle=min(lo, 0),
                                  carriers=program.carriers or ("1",), max_rack=float(g("max_rack")))
+        late = [f"{f.kind}:row={f.row}" for f in faults if f.row >= program.rows]
+        if late:
+            self.status.report(1, "fault_never_happens", f"faults {late} are past the job's last row "
+                               f"({program.rows - 1}): they will not happen", source=source)
         self.vm = VirtualMachine(program, pace, profile, faults)
         self._last, self._announced_done = None, False
         self._waiting_since = time.monotonic()

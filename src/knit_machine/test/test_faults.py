@@ -100,3 +100,9 @@ def test_fault_specs_are_checked():
             assert bad.split(":")[0] in str(e) or "row" in str(e)
         else:
             raise AssertionError(f"{bad} accepted")
+
+
+def test_a_fault_at_a_needle_the_row_does_not_work_happens_at_the_nearest_worked_one():
+    vm, twin, events, _, _ = knit(P.from_alphabet("g*6\n" * 3), ["dropped_stitch:row=1:needle=40"])
+    (fault,) = [e.data for e in events if e.kind == "fault"]
+    assert (fault["row"], fault["needle"]) == (1, 5) and vm.done
