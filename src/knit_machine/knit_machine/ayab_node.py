@@ -66,6 +66,7 @@ class AyabNode(Node):
         self.create_service(SetNextRow, "~/set_next_row", self._srv_next_row)
         self.create_timer(1.0 / float(g("poll_rate")), self._poll)
         self.create_timer(1.0 / float(g("state_rate")), self._state)
+        self.create_timer(1.0, lambda: self.out.heartbeat(self.link.host.state_sample(), self.link.host.fault_message))
 
     def _open(self):
         want = int(self.get_parameter("min_subscribers").value)

@@ -59,6 +59,15 @@ class EventPublisher:
                                        values=[KeyValue(key=str(k), value=str(v)) for k, v in values.items()])]
         self.diag.publish(arr)
 
+    def heartbeat(self, sample: dict, fault_message: str = "") -> None:
+        """1 Hz machine summary on /diagnostics (what diagnostic aggregators and rqt_robot_monitor expect)."""
+        s = int(sample["state"])
+        level = DiagnosticStatus.ERROR if s == 5 else (DiagnosticStatus.WARN if s in (0, 4) else DiagnosticStatus.OK)
+        self.diagnostics(level, fault_message or state_name(s),
+                         {"state": state_name(s), "row": sample["row"], "pass": sample["pass_id"],
+                          "carriage_position_m": f"{sample['carriage_position']:.4f}",
+                          "racking": sample["racking"]})
+
     def state(self, sample: dict) -> None:
         self.pubs["state"].publish(ros_io.to_msg(Event("state", sample), self.node.get_clock().now().to_msg()))
 

@@ -64,6 +64,7 @@ class VirtualMachineNode(Node):
         self.create_service(LoadPattern, "~/load_pattern", self._srv_load)
         self.create_timer(1.0 / float(g("rate")), self._tick)
         self.create_timer(1.0 / float(g("state_rate")), self._state)
+        self.create_timer(1.0, lambda: self.vm and self.out.heartbeat(self.vm.state_sample(), self.vm.fault_message))
 
     def _load(self, program, source: str):
         g = lambda n: self.get_parameter(n).value  # noqa: E731
