@@ -79,7 +79,7 @@ class VirtualMachineNode(Node):
             self.status.report(1, "fault_never_happens", f"faults {late} are past the job's last row "
                                f"({program.rows - 1}): they will not happen", source=source)
         self.vm = VirtualMachine(program, pace, profile, faults)
-        self._last, self._announced_done = None, False
+        self._last, self._announced_done, self._said_waiting = None, False, False
         self._waiting_since = time.monotonic()
         self.out.publish(self.vm.start_events())
         self.status.ok(f"job {source}: {program.rows} rows ({program.fmt} program), "
@@ -96,7 +96,12 @@ class VirtualMachineNode(Node):
             have = min(self.out.pubs[k].get_subscription_count() for k in SEQUENCED)
             waited = now - self._waiting_since
             # a new job starts JOB_DELAY s after its MachineInfo, so a twin resets before its first event arrives
-            if waited < JOB_DELAY or (have < want and waited < float(self.get_parameter("start_timeout").value)):
+            timeout = float(self.get_parameter("start_timeout").value)
+            if waited < JOB_DELAY or (have < want and waited < timeout):
+                if have < want and waited >= JOB_DELAY and not self._said_waiting:
+                    self._said_waiting = True
+                    self.get_logger().info(f"waiting for {want} subscribers of every machine event topic "
+                                           f"({have} now), at most {timeout:g} s")
                 return
             self._last = now
         before = vm.state

@@ -114,3 +114,36 @@ def test_firmware_answers_a_bad_crc_with_checksum_error():
     fw.receive(ayab.slip_encode(bytes(bad)))
     msgs = [ayab.decode(f) for f in ayab.SlipDecoder().feed(fw.take_output())]
     assert msgs == [ayab.Msg("cnfInit", {"error": 0x04})] and "CRC" in fw.errors[0]
+
+
+def test_row_request_command_pair_and_set_next_row(device):
+    path, fw = device
+    program = P.from_alphabet("g*8\n(gv)*4\ng*8\n")
+    rows, cam, width = rows_from_program(program)
+    host = AyabHost(rows, width, start_needle=20, cam=cam, n_rows=4)
+    link, twin = AyabLink(path, host), Twin()
+    events = []
+
+    def poll_until(cond):
+        t_end = time.monotonic() + DEADLINE
+        while not cond() and time.monotonic() < t_end:
+            new = link.poll()
+            events.extend(new)
+            twin.feed_all(new)
+            time.sleep(0.001)
+    try:
+        link.open()
+        poll_until(lambda: any(e.kind == "row_command" for e in events))
+        assert host.set_next_row(1) == ""       # after pattern row 0, knit the tuck row twice
+        poll_until(lambda: any(e.kind == "row_command" and e.data["row"] == 1 for e in events))
+        assert host.set_next_row(1) == ""
+        poll_until(lambda: host.state == DONE)
+    finally:
+        link.close()
+    cmds = [e.data for e in events if e.kind == "row_command"]
+    reqs = [e.data for e in events if e.kind == "row_request"]
+    assert [c["pattern_row"] for c in cmds] == [0, 1, 1, 2] and [c["last_line"] for c in cmds] == [0, 0, 0, 1]
+    assert [r["line"] for r in reqs][:4] == [0, 1, 2, 3] and cmds[1]["selection"] == [1, 0] * 4
+    assert cmds[0]["first_needle"] == 20 and "outside" in host.set_next_row(9)
+    tucks = [lp.row for lp in twin.topology.loops if lp.kind == kt.LoopKind.TUCK]
+    assert sorted(set(tucks)) == [1, 2] and twin.rows_done == 4
