@@ -11,6 +11,7 @@
   <exec_depend>knit_interfaces</exec_depend>
   <exec_depend>knit_ros</exec_depend>
   <exec_depend>knit_topology</exec_depend>
+  <exec_depend>knit_bridge</exec_depend>      <!-- replay.py reads bags with its reader -->
   <exec_depend>std_srvs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>python3-serial</exec_depend>
