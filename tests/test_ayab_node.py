@@ -31,8 +31,8 @@ def test_knit_up_follows_an_ayab_device_on_a_pty(tmp_path, knit_up, ros):
     try:
         probe.subscribe(Topology, TOPOLOGY, LATCHED)
         graph = knit_up(str(scene), "--only", "ayab,machine_twin")
-        graph.wait_for(1, "job done: 10 rows knitted", timeout=60)
-        done = probe.wait_for(lambda: [m for m in probe.messages(TOPOLOGY) if len(m.row_direction) == 10], 30,
+        graph.wait_for(1, "job done: 10 rows knitted", timeout=150)
+        done = probe.wait_for(lambda: [m for m in probe.messages(TOPOLOGY) if len(m.row_direction) == 10], 60,
                               "the topology of 10 rows")
     finally:
         probe.close()

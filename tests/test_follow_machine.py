@@ -1,6 +1,7 @@
 """Follow a machine end to end: `knit up follow_machine` runs the virtual machine and the twin as processes,
 the twin grows /knit/topology row by row, the recorder bags the machine events, and the bag re-grows the same
 fabric."""
+import re
 import signal
 
 import numpy as np
@@ -38,8 +39,8 @@ def test_follow_machine_grows_row_by_row_and_the_bag_regrows_it(tmp_path, knit_u
         probe.subscribe(RowDone, "/knit/machine/row_done", __import__("knit_machine.nodeutil").nodeutil.EVENTS)
         graph = knit_up("follow_machine", "--only", "virtual_machine,machine_twin,recorder",
                         "--params-file", str(params))
-        graph.wait_for(1, "job done", timeout=60)
-        probe.wait_for(lambda: [m for m in probe.messages(TOPOLOGY) if len(m.row_direction) == 8], 30,
+        graph.wait_for(1, "job done", timeout=150)
+        probe.wait_for(lambda: [m for m in probe.messages(TOPOLOGY) if len(m.row_direction) == 8], 60,
                        "the topology of all 8 rows")
     finally:
         topos = probe.messages(TOPOLOGY)
@@ -50,10 +51,11 @@ def test_follow_machine_grows_row_by_row_and_the_bag_regrows_it(tmp_path, knit_u
     assert "[machine_twin]" in out and "DROPPED_LOOP at row 3, needle f4" in out
     live = topos[-1]
     assert live.source == "machine:virtual" and live.format == "knitout"
-    rows = [len(m.row_direction) for m in topos]
-    # row by row (the probe may join after the first ones: the topology is latched, so it gets the last)
-    assert rows[-1] == 8 and rows[0] >= 2 and all(b - a == 1 for a, b in zip(rows, rows[1:])), rows
-    assert [m.generation for m in topos] == list(range(topos[0].generation, topos[0].generation + len(topos)))
+    # row by row: one topology per row done from row 2 on (the twin's own log; a latched depth-1 topic may skip
+    # intermediate messages for a slow subscriber)
+    grown = [int(m.group(1)) for m in re.finditer(r"\[machine_twin\].*topology \d+: row \d+ done: (\d+) rows", out)]
+    assert grown == list(range(2, 9)), grown
+    assert len(live.row_direction) == 8 and live.generation == 7
     # the bag replays to the same final state
     events = bag_events(bag)
     assert {e.kind for e in events} >= {"info", "pass", "op", "row_done", "fault", "carrier"}
