@@ -71,10 +71,7 @@ class Bending:
         self.k0n = np.linalg.norm(self.u0, axis=-1)                            # |rest curvature| (1/m)
         for a in (self.t0, self.u0, self.k0n):
             a.setflags(write=False)
-        from .assembly import SparseAssembler, block_pattern
-        r, c = block_pattern(d.seg_idx)
-        n3 = 3 * model.n_points
-        self._asm = SparseAssembler(r, c, (n3, n3))
+        self._asm = d.segment_assembler()
 
     # ----- frame state ------------------------------------------------------------------------------------------
     def rest_aux(self):

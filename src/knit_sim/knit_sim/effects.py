@@ -102,9 +102,7 @@ class _SegmentEffect(Effect):
     def __init__(self, model):
         self.model = model
         self.disc = model.disc
-        r, c = block_pattern(self.disc.seg_idx)
-        n3 = 3 * model.n_points
-        self._asm = SparseAssembler(r, c, (n3, n3))
+        self._asm = self.disc.segment_assembler()
 
     def _assemble(self, blocks):  # blocks (S, 4, 4, 3, 3)
         return self._asm.assemble(blocks)

@@ -136,6 +136,16 @@ class Discretization:
     def yarn_of_point(self) -> np.ndarray:
         return np.repeat(np.arange(len(self.yarns)), np.diff(self.yarn_offsets))
 
+    def segment_assembler(self):
+        """The sparse pattern of 4-point segment Hessian blocks (3N x 3N), analysed once and shared by every
+        segment energy (stretching, bending, damping)."""
+        if getattr(self, "_seg_asm", None) is None:
+            from .assembly import SparseAssembler, block_pattern
+            r, c = block_pattern(self.seg_idx)
+            n3 = 3 * self.n_points
+            self._seg_asm = SparseAssembler(r, c, (n3, n3))
+        return self._seg_asm
+
 
 class MassMatrix:
     """Consistent mass matrix M_il = sum_j int rho_j(u) b_l b_i du (kg), rho_j(u) = lambda |p0'(u)| the density per

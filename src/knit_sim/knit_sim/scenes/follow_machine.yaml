@@ -28,12 +28,9 @@ effects:
   - orientation_springs
   - pins: {select: top_row}                     # the row on the needles
 integrator:
-  name: bdf2
-  dt: 0.05                       # s
-  newton_tol: 1.0e-6             # m
-  max_newton: 6
-  slow_ratio: 0.95
-  robust_rest_jacobian: true
+  name: bdf2                    # second order, variable step; the Jacobian is factored once and reused
+  dt: 0.05                      # s
+  rtol: 1.0e-3                  # Newton stops when its error estimate is below 1e-3 of the step's displacement
 run:
   duration: 0.0                  # s; 0 = as long as the machine knits
   output_rate: 30.0              # Hz
