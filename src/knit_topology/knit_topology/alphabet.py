@@ -7,32 +7,38 @@ increasing needle numbers, left to right as written).
 """
 from __future__ import annotations
 
-from .errors import LimitError, MachineError, PatternError, PatternSyntaxError
+import re
+
+from .errors import LimitError, MachineError, PatternError, PatternSyntaxError, over_limit
 from .machine import BACK, FRONT, Machine
+from .profiles import select as select_profile
 from ._text import decode, limits as _limits, lines
 
 SYMBOLS = "gevnTt-"
 EXPECTED = "expected one of g e v n T t R r -"
 _MAX_DEPTH = 32
 HEADER_KEYS = ("machine", "gauge", "yarn", "needles", "max-rack", "direction", "name", "description")
+_RUN = re.compile(r"[gevnTt-]+")   # a run of plain symbols, consumed at C speed
 
 
 class _Row:
     """A compiled row line: shifts, transfers, and loop-forming ops grouped by column."""
 
-    __slots__ = ("line", "shifts", "transfers", "cols")
+    __slots__ = ("line", "shifts", "transfers", "cols", "n_loops")
 
     def __init__(self, line, shifts, transfers, cols):
         self.line = line
         self.shifts = shifts          # [(delta_rack, column)]
         self.transfers = transfers    # [(c, 'T'|'t', column)]
         self.cols = cols              # [(c, ((sym, column), ...))] sorted by c
+        self.n_loops = sum(len(ops) for _, ops in cols)
 
 
 class _Parser:
     def __init__(self, source, lim):
         self.source = source
         self.lim = lim
+        self.notes = []      # warnings found while reading (code, message, line, column)
 
     def err(self, msg, line, col, code="syntax", cls=PatternSyntaxError):
         return cls(msg, source=self.source, line=line, column=col, code=code)
@@ -79,6 +85,14 @@ class _Parser:
             if ch == closing:
                 return items, i + 1
             if ch in SYMBOLS:
+                m = _RUN.match(s, i)
+                j = m.end()
+                if j < n and s[j] == "*":
+                    j -= 1          # the last symbol takes the repeat
+                if j - i > 1:
+                    items.append(("s", s[i:j], col))
+                    i = j
+                    continue
                 atom, i = ("c", ch, col), i + 1
             elif ch == "[":
                 j = s.find("]", i + 1)
@@ -138,6 +152,10 @@ class _Parser:
                 w += 1
                 if w > limit:
                     raise self.too_wide(limit, line, it[2])
+            elif it[0] == "s":
+                w += len(it[1])
+                if w > limit:
+                    raise self.too_wide(limit, line, it[2] + len(it[1]) - (w - limit))
             else:
                 inner = self.width(it[1], limit, line)
                 if inner and w + inner * it[2] > limit:
@@ -153,6 +171,8 @@ class _Parser:
         for it in items:
             if it[0] == "c":
                 out.append((it[1], it[2]))
+            elif it[0] == "s":
+                out.extend(zip(it[1], range(it[2], it[2] + len(it[1]))))
             else:
                 for _ in range(it[2]):
                     self.expand(it[1], out)
@@ -175,25 +195,33 @@ class _Parser:
         self.width(items, bed_width, line)
         flat = self.expand(items, [])
         transfers, cols = [], []
+        t_app, c_app = transfers.append, cols.append
         for c, (cell, col) in enumerate(flat):
-            if cell == "-":
+            if cell.__class__ is str:   # one symbol (the common case, kept cheap)
+                if cell == "-":
+                    continue
+                if cell == "T" or cell == "t":
+                    t_app((c, cell, col))
+                else:
+                    c_app((c, ((cell, col),)))
                 continue
-            ops = ((cell, col),) if isinstance(cell, str) else cell
-            loops = tuple(op for op in ops if op[0] in "gevn")
-            transfers.extend((c, op[0], op[1]) for op in ops if op[0] in "Tt")
+            loops = tuple(op for op in cell if op[0] in "gevn")
+            transfers.extend((c, op[0], op[1]) for op in cell if op[0] in "Tt")
             if loops:
-                cols.append((c, loops))
+                c_app((c, loops))
         return _Row(line, shifts, transfers, cols)
 
     # -- file structure ----------------------------------------------------------------------
     def parse(self, text):
+        """Compile the text into a tree of rows and blocks, counting rows, loops and transfers as it goes:
+        a budget is refused as soon as the part read so far exceeds it (an open block counts once)."""
         lim = self.lim
-        header = {}
-        bed_width = int(lim["max_needles"])
-        max_rack = float(lim["max_rack"])
+        header, hlines = {}, {}
+        self.profile = None
+        bed_width = max_rack = None
         root = []
-        stack = [(root, 0, 0)]  # (items, line of '{', column)
-        seen_row = False
+        # (items, line of '{', column, [lines, loops, transfer ops] inside this block, expanded)
+        stack = [(root, 0, 0, [0, 0, 0])]
         for ln, raw in lines(text):
             s = raw.split("#", 1)[0]
             t = s.strip(" \t")
@@ -201,27 +229,30 @@ class _Parser:
                 continue
             first = len(s) - len(s.lstrip(" \t"))
             if t[0] == "@":
-                if seen_row:
+                if self.profile is not None:
                     raise self.err("header lines must come before the first row", ln, first + 1, code="header")
                 parts = t[1:].split(None, 1)
                 key = parts[0].lower() if parts else ""
                 value = parts[1].strip() if len(parts) > 1 else ""
-                bed_width, max_rack = self.header(key, value, header, ln, first + 1, bed_width, max_rack)
+                self.header(key, value, header, ln, first + 1)
+                hlines[key] = (ln, first + 1)
                 continue
-            seen_row = True
+            if self.profile is None:
+                bed_width, max_rack = self.machine(header, hlines)
             if t == "{":
                 if len(stack) > _MAX_DEPTH:
                     raise self.err(f"blocks nested deeper than {_MAX_DEPTH}", ln, first + 1, code="too-deep")
-                stack.append(([], ln, first + 1))
+                stack.append(([], ln, first + 1, [0, 0, 0]))
             elif t[0] == "}":
                 if len(stack) == 1:
                     raise self.err("'}' without a matching '{'", ln, first + 1, code="unbalanced")
                 cnt, k = self.count(s, first + 1, ln, "block '}'")
                 self.trailing(s, k, ln)
-                items, _, _ = stack.pop()
+                items, _, _, inner = stack.pop()
                 if not items:  # would only spin: refuse rather than loop over nothing N times
                     raise self.err("empty block '{ }'", ln, first + 1, code="syntax")
                 stack[-1][0].append(("b", items, cnt, ln))
+                self.add(stack, [c * cnt for c in inner], ln)
             elif t[0] == "{":
                 j = s.find("}", first)
                 if j < 0:
@@ -232,36 +263,70 @@ class _Parser:
                 inner = s[:j]
                 row = self.row(inner, first + 1, ln, bed_width)
                 stack[-1][0].append(("b", [("r", row)], cnt, ln))
+                self.add(stack, [cnt, cnt * row.n_loops, cnt * len(row.transfers)], ln)
             else:
-                stack[-1][0].append(("r", self.row(s, first, ln, bed_width)))
+                row = self.row(s, first, ln, bed_width)
+                stack[-1][0].append(("r", row))
+                self.add(stack, [1, row.n_loops, len(row.transfers)], ln)
         if len(stack) > 1:
-            _, ln, col = stack[-1]
+            _, ln, col, _ = stack[-1]
             raise self.err("block '{' is never closed", ln, col, code="unbalanced")
-        total = self.count_rows(root, lim["max_rows"])
-        if total == 0:
+        if self.profile is None or stack[0][3][0] == 0:
             raise self.err("empty pattern (no rows)", 0, 0, code="empty")
+        self.counts = stack[0][3]
         return root, header, bed_width, max_rack
+
+    def add(self, stack, counts, ln):
+        """Add a row's or a closed block's counts to the innermost block; check the totals read so far."""
+        stack[-1][3][0] += counts[0]
+        stack[-1][3][1] += counts[1]
+        stack[-1][3][2] += counts[2]
+        lim = self.lim
+        for i, (what, name, code) in enumerate((("rows (lines after expanding repeats)", "max_rows", "too-many-rows"),
+                                                ("loops", "max_loops", "too-many-loops"),
+                                                ("transfer operations", "max_transfers", "too-many-transfers"))):
+            total = sum(f[3][i] for f in stack)
+            if total > lim[name]:
+                raise over_limit(what, total, name, lim[name], source=self.source, line=ln, code=code,
+                                 at_least=len(stack) > 1)
+
+    def machine(self, header, hlines):
+        """Resolve the machine profile once the headers are read; (bed width, max rack)."""
+        from .errors import PatternError as _PE
+
+        try:
+            prof, note = select_profile(self.lim["machine"], header.get("machine"), "@machine")
+        except _PE as e:
+            ln, col = hlines.get("machine", (0, 0))
+            raise self.err(e.message, ln, col, code=e.code, cls=MachineError) from None
+        self.profile = prof
+        if note:
+            ln, col = hlines.get("machine", (0, 0))
+            self.notes.append(("machine-profile", note, ln, col))
+        width = int(self.lim["max_needles"] or prof.needles)
+        rack = float(prof.max_rack if self.lim["max_rack"] is None else self.lim["max_rack"])
+        if "needles" in header:
+            v = int(header["needles"])
+            if v > width:
+                ln, col = hlines["needles"]
+                raise self.err(f"@needles {v} is wider than the bed ({width} needles, profile {prof.name!r})",
+                               ln, col, code="header")
+            width = v
+        if "max-rack" in header:
+            v = float(header["max-rack"])
+            if v > rack:
+                ln, col = hlines["max-rack"]
+                raise self.err(f"@max-rack {header['max-rack']} is beyond the machine's racking (±{rack:g}, "
+                               f"profile {prof.name!r})", ln, col, code="header")
+            rack = v
+        return width, rack
 
     def trailing(self, s, k, ln):
         rest = s[k:].strip(" \t")
         if rest:
             raise self.err(f"unexpected {rest[0]!r} after the repeat count", ln, k + 1 + (len(s[k:]) - len(s[k:].lstrip(" \t"))))
 
-    def count_rows(self, items, limit, mult=1):
-        total = 0
-        for it in items:
-            if it[0] == "r":
-                total += 1
-            else:
-                inner = self.count_rows(it[1], limit, 1)
-                total += inner * it[2]
-            if total * mult > limit:
-                ln = it[1].line if it[0] == "r" else it[3]
-                raise self.err(f"pattern expands to more than {limit} rows", ln, 0, code="too-many-rows",
-                               cls=LimitError)
-        return total
-
-    def header(self, key, value, header, ln, col, bed_width, max_rack):
+    def header(self, key, value, header, ln, col):
         if key not in HEADER_KEYS:
             raise self.err(f"unknown header '@{key}' (expected one of "
                            + " ".join("@" + k for k in HEADER_KEYS) + ")", ln, col, code="header")
@@ -278,19 +343,16 @@ class _Parser:
                 raise self.err(f"@gauge must be a positive number of needles per inch, not {value!r}", ln, col,
                                code="header")
         elif key == "needles":
-            if not value.isdigit() or not (1 <= int(value) <= self.lim["max_needles"]):
-                raise self.err(f"@needles must be a whole number 1..{self.lim['max_needles']} "
-                               f"(the max_needles limit), not {value!r}", ln, col, code="header")
-            bed_width = int(value)
+            if not value.isdigit() or not (1 <= int(value) <= 100_000):
+                raise self.err(f"@needles must be a whole number of needles (at most the bed's), not {value!r}",
+                               ln, col, code="header")
         elif key == "max-rack":
-            if not value.isdigit() or int(value) > self.lim["max_rack"]:
-                raise self.err(f"@max-rack must be a whole number 0..{self.lim['max_rack']:g} "
-                               f"(the max_rack limit), not {value!r}", ln, col, code="header")
-            max_rack = float(value)
+            if not value.isdigit():
+                raise self.err(f"@max-rack must be a whole number of needles (at most the machine's), "
+                               f"not {value!r}", ln, col, code="header")
         elif key == "direction" and value not in ("+", "-"):
             raise self.err(f"@direction must be '+' or '-', not {value!r}", ln, col, code="header")
         header[key] = value
-        return bed_width, max_rack
 
 
 def _walk(items):
@@ -304,14 +366,15 @@ def _walk(items):
 
 
 def parse_alphabet(text: str | bytes, source: str = "<text>", **limits):
-    """Parse alphabet text into a ``Topology``. Limits: see ``_text.DEFAULT_LIMITS``."""
+    """Parse alphabet text into a ``Topology``. Limits and options: ``_text.DEFAULT_LIMITS``, ``_text.OPTIONS``."""
     lim = _limits(source, limits)
     s = decode(text, source, lim["max_bytes"])
     p = _Parser(source, lim)
     root, header, bed_width, max_rack = p.parse(s)
-    m = Machine(source=source, max_rack=max_rack, needle_lo=0, needle_hi=bed_width - 1,
-                max_width=bed_width, max_loops=lim["max_loops"],
-                allow_empty_transfer=lim["allow_empty_transfer"])
+    m = Machine(source=source, profile=p.profile, lim=lim, needle_lo=0, needle_hi=bed_width - 1,
+                max_width=bed_width, max_rack=max_rack)
+    for code, msg, ln, col in p.notes:
+        m.warn(code, msg, ln, col)
     direction = -1 if header.get("direction") == "-" else 1
     rack = 0
     knit, tuck, xfer = m.knit, m.tuck, m.xfer
@@ -341,9 +404,9 @@ def parse_alphabet(text: str | bytes, source: str = "<text>", **limits):
                             tuck(BACK, c - rack, ln, col)
                 m.end_row()
                 direction = -direction
+        except LimitError:
+            raise
         except PatternError as e:
-            if e.code in ("too-many-loops",):
-                raise
             raise type(e)(f"{e.message} (pattern line {nrow + 1} after expanding repeats)", source=e.source,
                           line=e.line, column=e.column, code=e.code) from None
         nrow += 1

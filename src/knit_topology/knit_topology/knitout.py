@@ -8,24 +8,32 @@ racking whose needle positions advance monotonically in that direction (front f 
 b at b + racking) form one row (carriage pass). xfer, drop, amiss, a racking change, a miss in
 the other direction, or a needle repeated within the pass start a new row.
 Yarn id = index (0-based) of the carrier in the ``;;Carriers:`` header.
+
+The program is counted before it is run (loop-forming and transfer operations, at C speed), and
+read line by line: ``parse_knitout_lines`` takes any iterable of (line number, text), e.g. a file
+streamed by ``_text.file_lines``.
 """
 from __future__ import annotations
 
 import re
 
-from .errors import MachineError, PatternSyntaxError, UnsupportedError
-from .machine import BACK, FRONT, Machine
-from ._text import decode, limits as _limits, lines
+from .errors import MachineError, PatternError, PatternSyntaxError, UnsupportedError
+from .machine import BACK, BACK_SLIDER, FRONT, FRONT_SLIDER, Machine
+from .profiles import select as select_profile
+from ._text import check_counts, decode, knitout_counts, limits as _limits, lines
 
 _NEEDLE = re.compile(r"^(fs|bs|f|b)(-?[0-9]+)$")
+_SLOTS = {"f": FRONT, "b": BACK, "fs": FRONT_SLIDER, "bs": BACK_SLIDER}
 _TOKEN = re.compile(r"\S+")
-# x-* extensions that only tune the machine (stitch size, speed, rollers...) and cannot change
-# which loop goes through which: accepted and counted in header["x-extensions"].
+_MAGIC = re.compile(r"^;!knitout-([0-9]+)\s*$")
+# x-* extensions that only tune the machine (stitch size, speed, rollers...) and cannot change which
+# loop goes through which: kept as row settings (Row.settings). Unknown x-* are ignored with a warning,
+# as the specification asks.
 KNOWN_EXTENSIONS = frozenset({
     "x-stitch-number", "x-speed-number", "x-sub-roller-number", "x-presser-mode",
     "x-xfer-stitch-number", "x-roller-advance", "x-add-roller-advance", "x-xfer-style",
     "x-presser-speed", "x-presser-roller", "x-park-carriage", "x-carrier-spacing",
-    "x-carrier-stopping-distance", "x-vis-color",
+    "x-carrier-stopping-distance", "x-vis-color", "x-end-pass",
 })
 OPS = ("in", "inhook", "releasehook", "out", "outhook", "stitch", "rack", "knit", "tuck", "split",
        "drop", "amiss", "xfer", "miss", "pause")
@@ -42,14 +50,11 @@ class _K:
     def needle(self, tok, line, col):
         m = _NEEDLE.match(tok)
         if not m:
-            raise self.err(f"bad needle {tok!r} (expected f<N> or b<N>, e.g. f12, b-3)", line, col,
+            raise self.err(f"bad needle {tok!r} (expected f<N>, b<N>, fs<N> or bs<N>, e.g. f12, b-3)", line, col,
                            code="bad-needle")
-        if m.group(1) in ("fs", "bs"):
-            raise self.err(f"slider needles ({tok}) are not supported", line, col, cls=UnsupportedError,
-                           code="unsupported")
         if len(m.group(2)) > 9:
             raise self.err(f"needle number in {tok!r} is too large", line, col, code="bad-needle")
-        return (FRONT if m.group(1) == "f" else BACK), int(m.group(2))
+        return _SLOTS[m.group(1)], int(m.group(2))
 
     def direction(self, tok, line, col):
         if tok == "+":
@@ -69,29 +74,36 @@ class _K:
 
 
 def parse_knitout(text: str | bytes, source: str = "<text>", **limits):
-    """Parse knitout text into a ``Topology``. Limits: see ``_text.DEFAULT_LIMITS``."""
+    """Parse knitout text into a ``Topology``. Limits and options: ``_text.DEFAULT_LIMITS``, ``_text.OPTIONS``."""
     lim = _limits(source, limits)
     s = decode(text, source, lim["max_bytes"])
+    check_counts(*knitout_counts([s]), lim, source)
+    return parse_knitout_lines(lines(s), source, lim)
+
+
+def parse_knitout_lines(line_iter, source: str, lim: dict):
+    """Parse (line number, text) pairs of a knitout program; ``lim`` from ``_text.limits``."""
     k = _K(source, lim)
-    m = Machine(source=source, max_rack=lim["max_rack"], needle_lo=None, needle_hi=None,
-                max_width=int(lim["max_needles"]), max_loops=lim["max_loops"],
-                allow_empty_transfer=lim["allow_empty_transfer"])
+    m = None
     header: dict = {}
     in_header = True
     carriers_in: set[str] = set()
-    hooked: set[str] = set()
+    hooked: dict[str, bool] = {}       # carrier -> stitched since inhook
     k.carrier_names, k.carrier_index = [], {}
     row = None  # [direction, carrier, last_position, used needles]
     x_count = 0
-    ops_seen = 0
-    for ln, raw in lines(s):
-        if ln == 1:
-            mv = re.match(r"^;!knitout-([0-9]+)\s*$", raw)
+    settings: dict[str, str] = {}
+    notes = []
+    first = True
+    for ln, raw in line_iter:
+        if first:
+            first = False
+            mv = _MAGIC.match(raw.lstrip("\ufeff"))
             if not mv:
-                raise k.err("not a knitout file: the first line must be ';!knitout-2'", 1, 1, code="magic")
-            if int(mv.group(1)) > 2:
-                raise k.err(f"knitout version {mv.group(1)} is not supported (up to 2)", 1, 1,
-                            cls=UnsupportedError, code="unsupported")
+                raise k.err("not a knitout file: the first line must be ';!knitout-2'", ln, 1, code="magic")
+            if int(mv.group(1)) > 2:  # the spec: accept any version, warn when it is later than known
+                notes.append(("knitout-version", f"knitout version {mv.group(1)} is later than 2, the newest "
+                              f"this reader knows; read as version 2", ln, 1, None))
             header["version"] = mv.group(1)
             continue
         if in_header and raw.startswith(";;"):
@@ -108,6 +120,7 @@ def parse_knitout(text: str | bytes, source: str = "<text>", **limits):
                     raise k.err("';;Carriers:' needs distinct carrier names", ln, 1, code="header")
                 k.carrier_names = names
                 k.carrier_index = {n: i for i, n in enumerate(names)}
+                k.carriers_line = ln
             elif key == "Gauge":
                 try:
                     g = float(value)
@@ -116,6 +129,11 @@ def parse_knitout(text: str | bytes, source: str = "<text>", **limits):
                 if not (0 < g < 1000):
                     raise k.err(f"';;Gauge:' must be a positive number of needles per inch, not {value!r}",
                                 ln, 1, code="header")
+            elif key == "Machine":
+                k.machine_line = ln
+            elif key.startswith("X-"):
+                notes.append(("unknown-extension", f"extension header ';;{key}:' is not supported: ignored",
+                              ln, 1, "hdr:" + key))
             continue
         code = raw.split(";", 1)[0]
         toks = [(mt.group(0), mt.start() + 1) for mt in _TOKEN.finditer(code)]
@@ -125,9 +143,9 @@ def parse_knitout(text: str | bytes, source: str = "<text>", **limits):
             in_header = False
             if not k.carrier_names:
                 raise k.err("missing ';;Carriers:' header before the first operation", ln, 1, code="header")
+            m = _machine(k, header, lim, notes)
         op, ocol = toks[0]
         args = toks[1:]
-        ops_seen += 1
 
         def need(n_min, n_max=None, what=""):
             if len(args) < n_min or (n_max is not None and len(args) > n_max):
@@ -164,7 +182,9 @@ def parse_knitout(text: str | bytes, source: str = "<text>", **limits):
                     m.end_row()
                     row = None
                 continue
-            pos = n + m.rack if bed == BACK else n
+            if c in hooked:
+                hooked[c] = True
+            pos = n + m.rack if bed % 2 == BACK else n
             if (row is None or row[0] != d or row[1] != c or (pos - row[2]) * d < 0
                     or (bed, n) in row[3]):
                 m.begin_row(d, k.carrier_index[c], ln)
@@ -212,17 +232,19 @@ def parse_knitout(text: str | bytes, source: str = "<text>", **limits):
                         raise k.err(f"carrier {c} is already in", ln, ccol, cls=MachineError, code="carrier")
                     carriers_in.add(c)
                     if op == "inhook":
-                        hooked.add(c)
+                        hooked[c] = False
                 elif op == "releasehook":
                     if c not in hooked:
                         raise k.err(f"releasehook: carrier {c} is not held by the hook", ln, ccol,
                                     cls=MachineError, code="carrier")
-                    hooked.discard(c)
+                    if not hooked.pop(c):
+                        m.warn("early-releasehook", f"releasehook {c} before any stitch with carrier {c}: the "
+                               f"hook lets go of a yarn that holds nothing yet", ln, ccol)
                 else:
                     if c not in carriers_in:
                         raise k.err(f"carrier {c} is not in", ln, ccol, cls=MachineError, code="carrier")
                     carriers_in.discard(c)
-                    hooked.discard(c)
+                    hooked.pop(c, None)
                     if row is not None and row[1] == c:
                         m.end_row()
                         row = None
@@ -233,20 +255,64 @@ def parse_knitout(text: str | bytes, source: str = "<text>", **limits):
                     float(tok)
                 except ValueError:
                     raise k.err(f"bad stitch value {tok!r}", ln, col, code="bad-number") from None
+            settings["stitch"] = f"{args[0][0]} {args[1][0]}"
+            m.settings = tuple(settings.items())
         elif op == "pause":
             pass
         elif op.startswith("x-"):
-            if op not in KNOWN_EXTENSIONS:
-                raise k.err(f"unsupported extension {op!r}", ln, ocol, cls=UnsupportedError, code="unsupported")
             x_count += 1
+            if op in KNOWN_EXTENSIONS:
+                if op == "x-end-pass":
+                    m.end_row()
+                    row = None
+                else:
+                    settings[op] = " ".join(t for t, _ in args)
+                    m.settings = tuple(settings.items())
+            else:
+                m.warn("unknown-extension", f"extension {op!r} is not supported: ignored", ln, ocol, key=op)
         else:
-            raise k.err(f"unknown operation {op!r} (expected one of {' '.join(OPS)} or a known x-*)", ln, ocol,
+            raise k.err(f"unknown operation {op!r} (expected one of {' '.join(OPS)} or x-*)", ln, ocol,
                         cls=UnsupportedError if op.isidentifier() else PatternSyntaxError,
                         code="unknown-op")
+    if first:
+        raise k.err("empty pattern (no rows)", 0, 0, code="empty")
+    if m is None:
+        raise k.err("knitout program forms no loops", 0, 0, code="empty")
     m.end_row()
     if not m.l_row:
         raise k.err("knitout program forms no loops", 0, 0, code="empty")
+    for c, stitched in hooked.items():
+        if c in carriers_in:
+            m.warn("hook-not-released", f"carrier {c} is still held by the yarn inserting hook at the end "
+                   f"(no releasehook)", getattr(k, "carriers_line", 0), 1, key="hook:" + c)
     if x_count:
         header["x-extensions"] = str(x_count)
+    if settings:
+        header["settings"] = "; ".join(f"{a} {b}" for a, b in settings.items())
     gauge = float(header["Gauge"]) if "Gauge" in header else 0.0
     return m.finish(fmt="knitout", gauge=gauge, header=header)
+
+
+def _machine(k: _K, header: dict, lim: dict, notes: list) -> Machine:
+    """The machine for the program: profile from the caller or ';;Machine:', carriers checked against it."""
+    mline = getattr(k, "machine_line", 0)
+    try:
+        prof, note = select_profile(lim["machine"], header.get("Machine"), ";;Machine:")
+    except PatternError as e:
+        raise k.err(e.message, mline, 1, code=e.code, cls=MachineError) from None
+    m = Machine(source=k.source, profile=prof, lim=lim, max_width=lim["max_needles"], max_rack=lim["max_rack"])
+    if note:
+        m.warn("machine-profile", note, mline, 1)
+    for code, msg, ln, col, key in notes:
+        m.warn(code, msg, ln, col, key=key)
+    if prof.carriers is not None:
+        cl = getattr(k, "carriers_line", 0)
+        if len(k.carrier_names) > len(prof.carriers):
+            raise k.err(f"';;Carriers:' names {len(k.carrier_names)} carriers; the {prof.name!r} profile has "
+                        f"{len(prof.carriers)} ({' '.join(prof.carriers)})", cl, 1, cls=MachineError,
+                        code="carrier")
+        odd = [c for c in k.carrier_names if c not in prof.carriers]
+        if odd:
+            m.warn("carrier-names", f"carrier name(s) {' '.join(odd)} are not the {prof.name!r} profile's "
+                   f"({' '.join(prof.carriers)}); carriers are taken in ';;Carriers:' order", cl, 1)
+    return m

@@ -6,8 +6,8 @@ from pathlib import Path
 
 from .alphabet import parse_alphabet
 from .errors import LimitError, PatternError
-from .knitout import parse_knitout
-from ._text import DEFAULT_LIMITS
+from .knitout import parse_knitout, parse_knitout_lines
+from ._text import check_bytes, check_counts, file_chunks, file_lines, knitout_counts, limits as _limits
 
 PATTERN_DIR = Path(__file__).resolve().parent / "patterns"
 _EXT = {".knit": "alphabet", ".k": "knitout"}
@@ -35,22 +35,35 @@ def parse(text: str | bytes, format: str | None = None, source: str = "<text>", 
 def load_file(path: str | os.PathLike, format: str | None = None, **limits):
     """Read and parse a pattern file; .knit = alphabet, .k = knitout, else detected.
 
-    The size limit is checked on the file's size before it is read, and again on what was read.
+    The size limit is checked on the file's size before it is read. A knitout file is then counted
+    (loop-forming and transfer operations, in 1 MiB chunks) and parsed as a stream of lines, never held
+    whole in memory; an alphabet file (short by nature: repeats make it long) is read at once.
     """
     p = Path(path)
     source = str(path)
-    max_bytes = int(limits.get("max_bytes", DEFAULT_LIMITS["max_bytes"]))
+    lim = _limits(source, limits)
     try:
         size = p.stat().st_size
-        if size > max_bytes:
-            raise LimitError(f"pattern file is {size} bytes, over the limit of {max_bytes} bytes",
-                             source=source, code="too-large")
+        check_bytes(size, source, lim["max_bytes"])
         with open(p, "rb") as f:
-            data = f.read(max_bytes + 1)  # the file may grow between stat and read
+            fmt = format or _EXT.get(p.suffix.lower()) or detect_format(f.read(64))
+            f.seek(0)
+            if fmt != "knitout":
+                data = f.read(lim["max_bytes"] + 1)  # the file may grow between stat and read
+                return parse(data, format=fmt, source=source, **limits)
+            check_counts(*knitout_counts(file_chunks(f)), lim, source)
+            f.seek(0)
+            return parse_knitout_lines(_bounded(file_lines(f, source), f, lim["max_bytes"], source), source, lim)
     except OSError as e:
         raise PatternError(f"cannot read pattern file: {e.strerror or e}", source=source, code="io") from None
-    fmt = format or _EXT.get(p.suffix.lower())
-    return parse(data, format=fmt, source=source, **limits)
+
+
+def _bounded(it, f, max_bytes, source):
+    """Lines of ``it`` while the file position stays within max_bytes (the file may grow while read)."""
+    for i, item in enumerate(it):
+        if not i & 8191 and f.tell() > max_bytes:
+            check_bytes(f.tell(), source, max_bytes)
+        yield item
 
 
 def named_tyings(format: str = "alphabet") -> list[str]:

@@ -57,6 +57,8 @@ class Transfer:
     to_bed: Bed
     to_needle: int
     racking: float
+    from_slider: bool = False  # knitout fs/bs: the loops left (or went to) the slider of that bed's needle
+    to_slider: bool = False
 
 
 @dataclass(frozen=True)
@@ -69,6 +71,9 @@ class Row:
     yarn: int
     loops: tuple[int, ...]   # loop ids formed in this row, in yarn order
     source_line: int = 0     # line in the source file (1-based; 0 if generated)
+    # machine settings in force for this pass (knitout `stitch`, `x-stitch-number`, `x-speed-number`...):
+    # ((name, value), ...) as written; metadata only, not part of the fabric's identity
+    settings: tuple[tuple[str, str], ...] = field(default=(), compare=False)
 
 
 @dataclass(frozen=True)
@@ -85,6 +90,8 @@ class Topology:
     format: str = ""                 # "alphabet" or "knitout"
     gauge: float = 0.0               # needles per inch, 0 if unknown
     header: dict = field(default_factory=dict, compare=False, hash=False)
+    warnings: tuple = field(default=(), compare=False, hash=False)   # errors.PatternWarning, file:line:column
+    profile: str = field(default="", compare=False, hash=False)     # machine profile the program was checked on
 
     def pull_through_pairs(self) -> list[tuple[int, int]]:
         """(child, parent): child loop was pulled through parent loop."""

@@ -62,12 +62,16 @@ def test_shift_beyond_racking_limit():
 
 
 def test_transfer_from_empty_needle():
-    e = err("g-g\n-t-", E.MachineError)
+    # a no-op with a warning by default (as on a machine); an error on request
+    t = pa("g-g\n-t-")
+    assert t.transfers == () and [(w.code, w.line, w.column) for w in t.warnings] == [("empty-transfer", 2, 2)]
+    e = err("g-g\n-t-", E.MachineError, empty_transfer="error")
     assert (e.line, e.column, e.code) == (2, 2, "empty-transfer")
     assert "empty front needle 1" in str(e)
-    e = err("gg\n-T", E.MachineError)
+    e = err("gg\n-T", E.MachineError, empty_transfer="error")
     assert "empty back needle 1" in str(e)
     assert pa("g-g\n-t-", allow_empty_transfer=True).transfers == ()
+    assert pa("g-g\n-t-", empty_transfer="ignore").warnings == ()
 
 
 def test_rear_needle_outside_bed_when_racked():
@@ -113,7 +117,7 @@ def test_size_limits():
 
 def test_load_file_checks_size_before_reading(tmp_path, monkeypatch):
     p = tmp_path / "big.knit"
-    p.write_bytes(b"g\n" * 600_000)  # 1.2 MB > 1 MiB
+    p.write_bytes(b"g\n" * 600_000)  # 1.2 MB > the 1 MiB limit given below
     import builtins
     real_open = builtins.open
 
@@ -124,8 +128,9 @@ def test_load_file_checks_size_before_reading(tmp_path, monkeypatch):
 
     monkeypatch.setattr(builtins, "open", no_open)
     with pytest.raises(kt.LimitError) as e:
-        kt.load_file(p)
+        kt.load_file(p, max_bytes=1 << 20)
     assert e.value.source == str(p) and "bytes" in str(e.value)
+    assert e.value.limit == "max_bytes" and "max_bytes" in str(e.value)
 
 
 def test_missing_file_is_typed(tmp_path):
@@ -148,7 +153,7 @@ def test_error_pickles_and_str_without_position():
 
 
 def test_error_in_repeated_block_names_expanded_line():
-    e = err("gg\n{\n-t\n}*2", E.MachineError)  # the second repeat transfers from the emptied needle
+    e = err("gg\n{\n-t\n}*2", E.MachineError, empty_transfer="error")  # the 2nd repeat empties nothing
     assert (e.line, e.column, e.code) == (3, 2, "empty-transfer")
     assert "pattern line 3 after expanding repeats" in str(e)
 

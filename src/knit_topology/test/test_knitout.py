@@ -76,7 +76,7 @@ def test_fractional_racking_for_stitches_not_transfers():
 
 
 def test_xfer_errors():
-    e = kerr("in 1\nknit + f0 1\nxfer f1 b1\n", kt.MachineError)
+    e = kerr("in 1\nknit + f0 1\nxfer f1 b1\n", kt.MachineError, empty_transfer="error")
     assert (e.line, e.column, e.code) == (7, 1, "empty-transfer")
     assert k("in 1\nknit + f0 1\nxfer f1 b1\n", allow_empty_transfer=True).transfers == ()
     e = kerr("in 1\nknit + f0 1\nxfer f0 f1\n", kt.MachineError)
@@ -86,15 +86,18 @@ def test_xfer_errors():
 
 
 def test_rack_limit():
-    e = kerr("in 1\nknit + f0 1\nrack 5\n", kt.MachineError)
+    # HEAD names an SWG machine: the swg_vbed profile racks to 8; the legacy profile (today's limits) to 4
+    assert k("in 1\nknit + f0 1\nrack 5\nknit + f0 1\n").profile == "swg_vbed"
+    e = kerr("in 1\nknit + f0 1\nrack 9\n", kt.MachineError)
     assert (e.line, e.column, e.code) == (7, 6, "rack-limit")
+    e = kerr("in 1\nknit + f0 1\nrack 5\n", kt.MachineError, machine="legacy")
+    assert (e.line, e.column, e.code) == (7, 6, "rack-limit") and "legacy" in str(e)
 
 
 @pytest.mark.parametrize("body,line,col,cls,code", [
     ("in 1\nknit + f0 1\nfrobnicate f0\n", 7, 1, kt.UnsupportedError, "unknown-op"),
-    ("in 1\nknit + fs0 1\n", 6, 8, kt.UnsupportedError, "unsupported"),
+    ("in 1\nknit + fs0 1\n", 6, 1, kt.MachineError, "slider-stitch"),
     ("in 1\nin 2\nknit + f0 1 2\n", 7, 13, kt.UnsupportedError, "unsupported"),
-    ("in 1\nx-made-up 3\n", 6, 1, kt.UnsupportedError, "unsupported"),
     ("knit + f0 1\n", 5, 11, kt.MachineError, "carrier"),
     ("in 1\nknit + f0 4\n", 6, 11, kt.MachineError, "carrier"),
     ("in 1\nin 1\n", 6, 4, kt.MachineError, "carrier"),
@@ -116,8 +119,8 @@ def test_file_level_errors():
     with pytest.raises(kt.PatternSyntaxError) as e:
         pk("knit + f0 1\n")
     assert (e.value.line, e.value.code) == (1, "magic")
-    with pytest.raises(kt.UnsupportedError):
-        pk(";!knitout-3\n;;Carriers: 1\n")
+    t = pk(";!knitout-3\n;;Carriers: 1\nin 1\nknit + f0 1\n")  # a later version: read, with a warning
+    assert [(w.code, w.line) for w in t.warnings] == [("knitout-version", 1)]
     with pytest.raises(kt.PatternSyntaxError) as e:
         pk(";!knitout-2\nin 1\nknit + f0 1\n")
     assert (e.value.line, e.value.code) == (2, "header")
@@ -140,9 +143,11 @@ def test_accepted_no_effect_ops_and_comments():
 
 
 def test_needle_range_wider_than_bed():
-    e = kerr("in 1\nknit + f0 1\nknit + f200 1\n", kt.LimitError)
+    e = kerr("in 1\nknit + f0 1\nknit + f540 1\n", kt.MachineError)  # swg_vbed: 540 needles
     assert (e.line, e.code) == (7, "too-wide")
-    assert len(k("in 1\nknit + f0 1\nknit + f200 1\n", max_needles=201).loops) == 2
+    e = kerr("in 1\nknit + f0 1\nknit + f200 1\n", kt.MachineError, machine="legacy")
+    assert (e.line, e.code) == (7, "too-wide")
+    assert len(k("in 1\nknit + f0 1\nknit + f200 1\n", machine="legacy", max_needles=201).loops) == 2
 
 
 def test_transfer_order_within_a_pass_does_not_matter_but_passes_do():
