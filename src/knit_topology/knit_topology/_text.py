@@ -8,7 +8,7 @@ from .errors import LimitError, PatternEncodingError, PatternSyntaxError, over_l
 # Work budgets: each bounds the work of a stage, and each is checked as soon as it can be counted, before
 # the work it bounds (README "Limits"). Measured on this machine: 200,000 loops parse in about 1-2 s.
 DEFAULT_LIMITS = {
-    "max_bytes": 16 << 20,        # pattern text (a several-MB garment program fits)
+    "max_bytes": 8 << 20,         # pattern text: a several-MB garment program fits (2.7 MB parse in ~3.5 s)
     "max_rows": 10_000,           # rows: carriage passes that form loops (alphabet: lines after repeats)
     "max_loops": 200_000,         # loops formed (counted from the program before the machine runs)
     "max_transfers": 500_000,     # transfer operations (xfer, split, T/t), empty ones included

@@ -43,34 +43,46 @@ class _K:
     def __init__(self, source, lim):
         self.source = source
         self.lim = lim
+        self.needles = {}
 
     def err(self, msg, line, col, code="syntax", cls=PatternSyntaxError):
         return cls(msg, source=self.source, line=line, column=col, code=code)
 
-    def needle(self, tok, line, col):
+    def needle(self, tok, line, code, i):
+        hit = self.needles.get(tok)   # programs name the same few hundred needles over and over
+        if hit is not None:
+            return hit
         m = _NEEDLE.match(tok)
         if not m:
-            raise self.err(f"bad needle {tok!r} (expected f<N>, b<N>, fs<N> or bs<N>, e.g. f12, b-3)", line, col,
-                           code="bad-needle")
+            raise self.err(f"bad needle {tok!r} (expected f<N>, b<N>, fs<N> or bs<N>, e.g. f12, b-3)", line,
+                           _col(code, i), code="bad-needle")
         if len(m.group(2)) > 9:
-            raise self.err(f"needle number in {tok!r} is too large", line, col, code="bad-needle")
-        return _SLOTS[m.group(1)], int(m.group(2))
+            raise self.err(f"needle number in {tok!r} is too large", line, _col(code, i), code="bad-needle")
+        hit = self.needles[tok] = (_SLOTS[m.group(1)], int(m.group(2)))
+        return hit
 
-    def direction(self, tok, line, col):
+    def direction(self, tok, line, code, i):
         if tok == "+":
             return 1
         if tok == "-":
             return -1
-        raise self.err(f"bad direction {tok!r} (expected + or -)", line, col, code="bad-direction")
+        raise self.err(f"bad direction {tok!r} (expected + or -)", line, _col(code, i), code="bad-direction")
 
-    def carriers(self, toks, line):
-        out = []
-        for tok, col in toks:
-            if tok not in self.carrier_index:
-                raise self.err(f"unknown carrier {tok!r} (;;Carriers: {' '.join(self.carrier_names)})",
-                               line, col, code="carrier", cls=MachineError)
-            out.append((tok, col))
-        return out
+    def carriers(self, toks, start, line, code):
+        index = self.carrier_index
+        for j in range(start, len(toks)):
+            if toks[j] not in index:
+                raise self.err(f"unknown carrier {toks[j]!r} (;;Carriers: {' '.join(self.carrier_names)})",
+                               line, _col(code, j), code="carrier", cls=MachineError)
+        return toks[start:]
+
+
+def _col(code: str, i: int) -> int:
+    """1-based column of the i-th whitespace-separated token of ``code`` (only computed for errors)."""
+    for j, mt in enumerate(_TOKEN.finditer(code)):
+        if j == i:
+            return mt.start() + 1
+    return 1
 
 
 def parse_knitout(text: str | bytes, source: str = "<text>", **limits):
@@ -135,8 +147,8 @@ def parse_knitout_lines(line_iter, source: str, lim: dict):
                 notes.append(("unknown-extension", f"extension header ';;{key}:' is not supported: ignored",
                               ln, 1, "hdr:" + key))
             continue
-        code = raw.split(";", 1)[0]
-        toks = [(mt.group(0), mt.start() + 1) for mt in _TOKEN.finditer(code)]
+        code = raw[:raw.index(";")] if ";" in raw else raw
+        toks = code.split()
         if not toks:
             continue
         if in_header:
@@ -144,38 +156,34 @@ def parse_knitout_lines(line_iter, source: str, lim: dict):
             if not k.carrier_names:
                 raise k.err("missing ';;Carriers:' header before the first operation", ln, 1, code="header")
             m = _machine(k, header, lim, notes)
-        op, ocol = toks[0]
-        args = toks[1:]
-
-        def need(n_min, n_max=None, what=""):
-            if len(args) < n_min or (n_max is not None and len(args) > n_max):
-                raise k.err(f"'{op}' expects {what}", ln, ocol, code="arity")
-
-        if op in ("knit", "tuck", "miss", "split"):
-            need(3 if op == "split" else 2, None,
-                 "D N N2 CS" if op == "split" else "D N CS (direction, needle, carriers)")
-            d = k.direction(args[0][0], ln, args[0][1])
-            bed, n = k.needle(args[1][0], ln, args[1][1])
+        op = toks[0]
+        nt = len(toks)
+        if op in _STITCH_OPS:
+            if nt < (4 if op == "split" else 3):
+                raise _arity(k, op, ln, code)
+            d = k.direction(toks[1], ln, code, 1)
+            bed, n = k.needle(toks[2], ln, code, 2)
+            c0 = 3
             if op == "split":
-                bed2, n2 = k.needle(args[2][0], ln, args[2][1])
-                cs = args[3:]
-            else:
-                cs = args[2:]
-            if not cs:  # no carriers: knit = drop, tuck = amiss, split = xfer, miss = nothing
+                bed2, n2 = k.needle(toks[3], ln, code, 3)
+                c0 = 4
+            if nt == c0:  # no carriers: knit = drop, tuck = amiss, split = xfer, miss = nothing
                 m.end_row()
                 row = None
                 if op == "knit":
-                    m.drop(bed, n, ln, ocol)
+                    m.drop(bed, n, ln, 1)
                 elif op == "split":
-                    m.xfer(bed, n, bed2, n2, ln, ocol)
+                    m.xfer(bed, n, bed2, n2, ln, 1)
                 continue
-            cs = k.carriers(cs, ln)
-            if len(cs) > 1:
-                raise k.err("several carriers in one operation (plating) are not supported", ln, cs[1][1],
-                            cls=UnsupportedError, code="unsupported")
-            c, ccol = cs[0]
+            c = toks[c0]
+            if c not in k.carrier_index:
+                k.carriers(toks, c0, ln, code)
+            if nt > c0 + 1:
+                k.carriers(toks, c0, ln, code)
+                raise k.err("several carriers in one operation (plating) are not supported", ln,
+                            _col(code, c0 + 1), cls=UnsupportedError, code="unsupported")
             if c not in carriers_in:
-                raise k.err(f"carrier {c} is not in (bring it in with 'in' or 'inhook' first)", ln, ccol,
+                raise k.err(f"carrier {c} is not in (bring it in with 'in' or 'inhook' first)", ln, _col(code, c0),
                             cls=MachineError, code="carrier")
             if op == "miss":
                 if row is not None and row[0] != d:
@@ -192,70 +200,77 @@ def parse_knitout_lines(line_iter, source: str, lim: dict):
             row[2] = pos
             row[3].add((bed, n))
             if op == "knit":
-                m.knit(bed, n, ln, ocol)
+                m.knit(bed, n, ln, 1)
             elif op == "tuck":
-                m.tuck(bed, n, ln, ocol)
+                m.tuck(bed, n, ln, 1)
             else:
-                m.split(bed, n, bed2, n2, ln, ocol)
+                m.split(bed, n, bed2, n2, ln, 1)
         elif op == "xfer":
-            need(2, 2, "N N2")
-            bed, n = k.needle(args[0][0], ln, args[0][1])
-            bed2, n2 = k.needle(args[1][0], ln, args[1][1])
+            if nt != 3:
+                raise _arity(k, op, ln, code)
+            bed, n = k.needle(toks[1], ln, code, 1)
+            bed2, n2 = k.needle(toks[2], ln, code, 2)
             m.end_row()
             row = None
-            m.xfer(bed, n, bed2, n2, ln, ocol)
+            m.xfer(bed, n, bed2, n2, ln, 1)
         elif op in ("drop", "amiss"):
-            need(1, 1, "N")
-            bed, n = k.needle(args[0][0], ln, args[0][1])
+            if nt != 2:
+                raise _arity(k, op, ln, code)
+            bed, n = k.needle(toks[1], ln, code, 1)
             m.end_row()
             row = None
             if op == "drop":
-                m.drop(bed, n, ln, ocol)
+                m.drop(bed, n, ln, 1)
         elif op == "rack":
-            need(1, 1, "a racking R")
+            if nt != 2:
+                raise _arity(k, op, ln, code)
             try:
-                r = float(args[0][0])
+                r = float(toks[1])
                 if r != r or abs(r) == float("inf"):
                     raise ValueError
             except ValueError:
-                raise k.err(f"bad racking {args[0][0]!r}", ln, args[0][1], code="bad-number") from None
+                raise k.err(f"bad racking {toks[1]!r}", ln, _col(code, 1), code="bad-number") from None
             if r != m.rack:
                 m.end_row()
                 row = None
-            m.set_rack(r, ln, args[0][1])
+            m.set_rack(r, ln, _col(code, 1))
         elif op in ("in", "inhook", "out", "outhook", "releasehook"):
-            need(1, None, "a carrier set")
-            cs = k.carriers(args, ln)
-            for c, ccol in cs:
+            if nt < 2:
+                raise _arity(k, op, ln, code)
+            k.carriers(toks, 1, ln, code)
+            for j in range(1, nt):
+                c = toks[j]
                 if op in ("in", "inhook"):
                     if c in carriers_in:
-                        raise k.err(f"carrier {c} is already in", ln, ccol, cls=MachineError, code="carrier")
+                        raise k.err(f"carrier {c} is already in", ln, _col(code, j), cls=MachineError,
+                                    code="carrier")
                     carriers_in.add(c)
                     if op == "inhook":
                         hooked[c] = False
                 elif op == "releasehook":
                     if c not in hooked:
-                        raise k.err(f"releasehook: carrier {c} is not held by the hook", ln, ccol,
+                        raise k.err(f"releasehook: carrier {c} is not held by the hook", ln, _col(code, j),
                                     cls=MachineError, code="carrier")
                     if not hooked.pop(c):
                         m.warn("early-releasehook", f"releasehook {c} before any stitch with carrier {c}: the "
-                               f"hook lets go of a yarn that holds nothing yet", ln, ccol)
+                               f"hook lets go of a yarn that holds nothing yet", ln, _col(code, j))
                 else:
                     if c not in carriers_in:
-                        raise k.err(f"carrier {c} is not in", ln, ccol, cls=MachineError, code="carrier")
+                        raise k.err(f"carrier {c} is not in", ln, _col(code, j), cls=MachineError, code="carrier")
                     carriers_in.discard(c)
                     hooked.pop(c, None)
                     if row is not None and row[1] == c:
                         m.end_row()
                         row = None
         elif op == "stitch":
-            need(2, 2, "L T (stitch size)")
-            for tok, col in args:
+            if nt != 3:
+                raise _arity(k, op, ln, code)
+            for j in (1, 2):
                 try:
-                    float(tok)
+                    float(toks[j])
                 except ValueError:
-                    raise k.err(f"bad stitch value {tok!r}", ln, col, code="bad-number") from None
-            settings["stitch"] = f"{args[0][0]} {args[1][0]}"
+                    raise k.err(f"bad stitch value {toks[j]!r}", ln, _col(code, j), code="bad-number") from None
+            settings["stitch"] = f"{toks[1]} {toks[2]}"
             m.settings = tuple(settings.items())
         elif op == "pause":
             pass
@@ -266,12 +281,13 @@ def parse_knitout_lines(line_iter, source: str, lim: dict):
                     m.end_row()
                     row = None
                 else:
-                    settings[op] = " ".join(t for t, _ in args)
+                    settings[op] = " ".join(toks[1:])
                     m.settings = tuple(settings.items())
             else:
-                m.warn("unknown-extension", f"extension {op!r} is not supported: ignored", ln, ocol, key=op)
+                m.warn("unknown-extension", f"extension {op!r} is not supported: ignored", ln, _col(code, 0),
+                       key=op)
         else:
-            raise k.err(f"unknown operation {op!r} (expected one of {' '.join(OPS)} or x-*)", ln, ocol,
+            raise k.err(f"unknown operation {op!r} (expected one of {' '.join(OPS)} or x-*)", ln, _col(code, 0),
                         cls=UnsupportedError if op.isidentifier() else PatternSyntaxError,
                         code="unknown-op")
     if first:
@@ -279,7 +295,7 @@ def parse_knitout_lines(line_iter, source: str, lim: dict):
     if m is None:
         raise k.err("knitout program forms no loops", 0, 0, code="empty")
     m.end_row()
-    if not m.l_row:
+    if not m.l_rec:
         raise k.err("knitout program forms no loops", 0, 0, code="empty")
     for c, stitched in hooked.items():
         if c in carriers_in:
@@ -291,6 +307,16 @@ def parse_knitout_lines(line_iter, source: str, lim: dict):
         header["settings"] = "; ".join(f"{a} {b}" for a, b in settings.items())
     gauge = float(header["Gauge"]) if "Gauge" in header else 0.0
     return m.finish(fmt="knitout", gauge=gauge, header=header)
+
+
+_STITCH_OPS = frozenset(("knit", "tuck", "miss", "split"))
+_ARITY = {"knit": "D N CS (direction, needle, carriers)", "tuck": "D N CS (direction, needle, carriers)",
+          "miss": "D N CS (direction, needle, carriers)", "split": "D N N2 CS", "xfer": "N N2", "drop": "N",
+          "amiss": "N", "rack": "a racking R", "stitch": "L T (stitch size)"}
+
+
+def _arity(k, op, ln, code):
+    return k.err(f"'{op}' expects {_ARITY.get(op, 'a carrier set')}", ln, _col(code, 0), code="arity")
 
 
 def _machine(k: _K, header: dict, lim: dict, notes: list) -> Machine:

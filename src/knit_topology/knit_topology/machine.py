@@ -63,15 +63,9 @@ class Machine:
         self.empty_transfer = lim["empty_transfer"]
         self.rack = 0.0
         self.held: dict[tuple[int, int], list[int]] = {}
-        # loop columns (struct of arrays; Loop objects are built once at the end)
-        self.l_row: list[int] = []
-        self.l_needle: list[int] = []
-        self.l_bed: list[int] = []
-        self.l_kind: list[int] = []
-        self.l_yarn: list[int] = []
-        self.l_order: list[int] = []
-        self.l_dir: list[int] = []
-        self.l_through: list[tuple[int, ...]] = []
+        # loops: (row, needle, bed, kind, yarn, yarn order, direction, through) records; Loop objects are
+        # built once at the end, with the final needle/bed columns
+        self.l_rec: list[tuple] = []
         self.f_needle: list[int] = []
         self.f_bed: list[int] = []
         self.consumed: list[bool] = []
@@ -82,6 +76,7 @@ class Machine:
         self.n_xfer_ops = 0
         self.n_moves = 0
         self.max_held = 0
+        self.ids_copied = 0             # loop ids copied by stack merges (each at most max_stack per transfer)
         self.used_lo: int | None = None
         self.used_hi: int | None = None
         self.settings: tuple = ()      # machine settings in force, copied into each row
@@ -184,21 +179,14 @@ class Machine:
 
     def _new_loop(self, bed, n, kind, through, line, col) -> int:
         r = self._row
-        lid = len(self.l_row)
+        lid = len(self.l_rec)
         if lid >= self.max_loops:
             raise over_limit("loops", lid + 1, "max_loops", self.max_loops, source=self.source, line=line,
                              column=col, code="too-many-loops", at_least=True)
         yarn = r[2]
         order = self.yarn_next.get(yarn, 0)
         self.yarn_next[yarn] = order + 1
-        self.l_row.append(len(self.rows))
-        self.l_needle.append(n)
-        self.l_bed.append(bed)
-        self.l_kind.append(kind)
-        self.l_yarn.append(yarn)
-        self.l_order.append(order)
-        self.l_dir.append(r[0])
-        self.l_through.append(through)
+        self.l_rec.append((len(self.rows), n, bed, kind, yarn, order, r[0], through))
         self.f_needle.append(n)
         self.f_bed.append(bed)
         self.consumed.append(False)
@@ -215,6 +203,9 @@ class Machine:
                 cons[p] = True
 
     def _stitch_slot(self, slot, n, line, col, what):
+        if slot == FRONT or (slot == BACK and self.profile.beds == 2):  # the common case, cheap
+            self._touch(slot, n, line, col)
+            return
         if slot >= 2:
             self._slot_ok(slot, n, line, col, what)
             raise self.error(MachineError, "slider-stitch",
@@ -274,6 +265,7 @@ class Machine:
             if k > 1:
                 self._height(loops, slot2, n2, line, col)
             return
+        self.ids_copied += min(k, len(dst))
         if len(dst) >= k:      # append the smaller stack to the larger one: prefixes never change
             dst.extend(loops)
         else:
@@ -337,9 +329,7 @@ class Machine:
                 stacks.setdefault((beds[slot], n), []).extend(ids)  # a slider's loops sit at its needle
         loops = tuple(
             Loop(i, r, n, beds[b], kinds[k], y, o, d, th, fn, beds[fb])
-            for i, (r, n, b, k, y, o, d, th, fn, fb) in enumerate(zip(
-                self.l_row, self.l_needle, self.l_bed, self.l_kind, self.l_yarn, self.l_order,
-                self.l_dir, self.l_through, self.f_needle, self.f_bed)))
+            for i, ((r, n, b, k, y, o, d, th), fn, fb) in enumerate(zip(self.l_rec, self.f_needle, self.f_bed)))
         held = tuple((key, tuple(sorted(ids))) for key, ids in sorted(stacks.items()))
         unconsumed = tuple(i for i, c in enumerate(self.consumed) if not c)
         transfers = tuple(Transfer(row=r, loops=tuple(sorted(st[:k])), from_bed=beds[s], from_needle=n,
@@ -350,7 +340,13 @@ class Machine:
         return Topology(loops=loops, rows=tuple(self.rows), transfers=transfers,
                         needle_count=hi - lo + 1, min_needle=lo, held=held, unconsumed=unconsumed,
                         source=self.source, format=fmt, gauge=float(gauge), header=dict(header),
-                        warnings=self.warnings, profile=self.profile.name)
+                        warnings=self.warnings, profile=self.profile.name, stats=self.stats())
+
+    def stats(self) -> dict:
+        """Work done: counts the budgets bound (and the ids stack merges copied)."""
+        return {"loops": len(self.l_rec), "rows": len(self.rows), "transfer_ops": self.n_xfer_ops,
+                "transfers": len(self._xrec), "loop_moves": self.n_moves, "ids_copied": self.ids_copied,
+                "max_stack": self.max_held}
 
 
 def _fmt(x: float) -> str:

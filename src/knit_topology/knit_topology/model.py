@@ -92,6 +92,7 @@ class Topology:
     header: dict = field(default_factory=dict, compare=False, hash=False)
     warnings: tuple = field(default=(), compare=False, hash=False)   # errors.PatternWarning, file:line:column
     profile: str = field(default="", compare=False, hash=False)     # machine profile the program was checked on
+    stats: dict = field(default_factory=dict, compare=False, hash=False)  # work counts (machine.Machine.stats)
 
     def pull_through_pairs(self) -> list[tuple[int, int]]:
         """(child, parent): child loop was pulled through parent loop."""
