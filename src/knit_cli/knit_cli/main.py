@@ -26,6 +26,7 @@ COMMANDS: Dict[str, Tuple[str, str]] = {
     'replay': ('knit_bridge.replay:cli', 'republish a recorded bag with its original timing'),
     'bag2rrd': ('knit_bridge.bag2rrd:cli', 'convert a recorded bag to a Rerun .rrd file'),
     'render': ('knit_geometry.render:main', 'render tyings\' rest states to PNG: knit render OUT_DIR [TYING...]'),
+    'check': ('knit_cli.check', 'what the twin will do with a program: rows, loops, warnings, rest-state size, sim cost'),
 }
 
 ENTRY_POINT_GROUP = 'knit_cli.commands'

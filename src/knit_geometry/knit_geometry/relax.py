@@ -29,7 +29,14 @@ def _samples(yarns, offsets, tension, per):
 
 def relax_clearance(yarns, tension: float, radius: float, target_ratio: float = 2.05,
                     iterations: int = 60, per_segment: int = 12, exclude_ratio: float = 1.5 * np.pi):
-    """Return (new yarns, iterations used, smallest examined distance in radii before the last pass)."""
+    """Return (new yarns, iterations used, smallest examined distance in radii before the last pass).
+
+    The first pass examines every sample; later passes only the region where points can move: samples
+    that share a control point with a too-close pair, and every sample within target + 3 radii of those
+    (a point moves less than 1.5 radii in all). When a pair brings in a control point outside that
+    region, the region is grown from a full pass again. So a fabric with a few special loops (a tuck
+    cast-on, one decrease) costs one full pass plus passes over its neighbourhood.
+    """
     sizes = np.array([len(y) for y in yarns])
     offsets = np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64)
     q = np.concatenate(yarns, axis=0).copy()
@@ -38,23 +45,55 @@ def relax_clearance(yarns, tension: float, radius: float, target_ratio: float = 
     ex = exclude_ratio * radius
     used = 0
     worst = np.inf
+    region = None          # sample indices examined (None = all)
+    movable = None         # control points that may move (bool), when region is set
+    arc = None
     for it in range(iterations):
-        p = np.einsum("mj,mjd->md", W, q[I])
-        # arc length along each yarn (for the same-part exclusion)
-        step = np.linalg.norm(np.diff(p, axis=0), axis=1)
-        step[yid[1:] != yid[:-1]] = 0.0
-        arc = np.concatenate([[0.0], np.cumsum(step)])
+        idx = slice(None) if region is None else region
+        p = np.einsum("mj,mjd->md", W[idx], q[I[idx]])
+        if region is None:
+            # arc length along each yarn (for the same-part exclusion)
+            step = np.linalg.norm(np.diff(p, axis=0), axis=1)
+            step[yid[1:] != yid[:-1]] = 0.0
+            arc = np.concatenate([[0.0], np.cumsum(step)])
+            sid = np.arange(len(W))
+        else:
+            sid = region
         pairs = cKDTree(p).query_pairs(target, output_type="ndarray")
         if len(pairs):
-            a, b = pairs[:, 0], pairs[:, 1]
+            a, b = sid[pairs[:, 0]], sid[pairs[:, 1]]
             keep = ~((yid[a] == yid[b]) & (np.abs(arc[a] - arc[b]) < ex))
+            pa, pb = pairs[keep, 0], pairs[keep, 1]
             a, b = a[keep], b[keep]
         else:
-            a = b = np.zeros(0, np.int64)
+            a = b = pa = pb = np.zeros(0, np.int64)
         if len(a) == 0:
             worst = np.inf
             break
-        d = p[a] - p[b]
+        touched = np.unique(I[np.concatenate([a, b])].reshape(-1))
+        reach = target + 3.0 * radius
+        if region is None:
+            movable = np.zeros(len(q), bool)
+            movable[touched] = True
+            near = np.flatnonzero(movable[I].any(axis=1))          # samples that can move
+            dist, _ = cKDTree(p[near]).query(p, distance_upper_bound=reach)
+            region = np.flatnonzero(np.isfinite(dist))
+            p_full, tree_full = p, None                              # positions outside the region stay put
+            pos = p
+        else:
+            pos = None
+            new = touched[~movable[touched]]
+            if new.size:   # points not yet movable will move: add their samples' neighbourhood to the region
+                movable[new] = True
+                grow = np.zeros(len(W), bool)
+                grow[np.flatnonzero(np.isin(I, new).any(axis=1))] = True
+                grow[region] = False
+                if tree_full is None:
+                    tree_full = cKDTree(p_full)
+                extra = tree_full.query_ball_point(p_full[np.flatnonzero(grow)], reach)
+                add = np.unique(np.concatenate([np.asarray(e, np.int64) for e in extra] + [np.flatnonzero(grow)]))
+                region = np.union1d(region, add)
+        d = (p[pa] - p[pb]) if pos is None else (pos[a] - pos[b])
         dist = np.linalg.norm(d, axis=1)
         worst = float(dist.min() / radius)
         n = d / np.maximum(dist, 1e-15)[:, None]

@@ -11,6 +11,7 @@ import numpy as np
 
 from knit_sim.spline import catmull_rom
 
+from . import budget
 from .params import GeometryError, GeometryParams
 from .relax import relax_clearance
 from .stitch import LoopFrames, loop_frames, loop_knots
@@ -223,6 +224,18 @@ def _closest(basis, q, off_a, sa, off_b, sb, per=8, refinements=2):
     return best[0], best[1], best[2], best[3], np.linalg.norm(A - B, axis=1)
 
 
+CLOSEST_CHUNK = 2048   # pull-throughs searched at once: bounds the grid search's memory (~30 MB a chunk)
+
+
+def _closest_chunked(basis, q, off_a, sa, off_b, sb):
+    k = len(off_a)
+    if k <= CLOSEST_CHUNK:
+        return _closest(basis, q, off_a, sa, off_b, sb)
+    parts = [_closest(basis, q, off_a[i:i + CLOSEST_CHUNK], sa[i:i + CLOSEST_CHUNK], off_b[i:i + CLOSEST_CHUNK],
+                      sb[i:i + CLOSEST_CHUNK]) for i in range(0, k, CLOSEST_CHUNK)]
+    return tuple(np.concatenate([p[j] for p in parts]) for j in range(5))
+
+
 FRAME_KNOTS = (1, 9, 3, 5, 7)   # frame F0 = (knot 1 + knot 9)/2, F1 = knot 3, F2 = knot 5, F3 = knot 7
 FRAME_COND_MAX = 1e6
 
@@ -262,8 +275,8 @@ def _bindings(topo, p: GeometryParams, yarns, offsets, stitch_yarn, knot1_index,
     C = []
     for kind, cs, ps in searches:
         if npair:
-            sa, ua, sb, ub, _ = _closest(basis, q, offs[yc_a], bc[:, None] + np.array(cs),
-                                         offs[yp_a], bp[:, None] + np.array(ps))
+            sa, ua, sb, ub, _ = _closest_chunked(basis, q, offs[yc_a], bc[:, None] + np.array(cs),
+                                                 offs[yp_a], bp[:, None] + np.array(ps))
         else:
             sa = sb = np.zeros(0, np.int64); ua = ub = np.zeros(0)
         ia = offs[yc_a][:, None] + sa[:, None] + np.arange(4)
@@ -319,14 +332,18 @@ def _special_loops(topo, f: LoopFrames, p: GeometryParams) -> np.ndarray:
 
 
 # ---------------------------------------------------------------------------------------------------
-def build_rest_state(topology, params: GeometryParams | None = None) -> RestState:
-    """Rest (as-knitted) geometry and stitch bindings of ``topology`` (a knit_topology.Topology)."""
+def build_rest_state(topology, params: GeometryParams | None = None, *, limits: dict | None = None) -> RestState:
+    """Rest (as-knitted) geometry and stitch bindings of ``topology`` (a knit_topology.Topology).
+
+    ``limits`` (budget.REST_LIMITS keys: max_control_points, max_constraints, max_relax_samples) bound the
+    work; they are checked on the topology's counts before anything is built (budget.RestStateLimitError)."""
     p = params if params is not None else GeometryParams()
     if not isinstance(p, GeometryParams):
         raise GeometryError(f"expected GeometryParams, got {type(p).__name__}", what="params")
     if not hasattr(topology, "loops") or not hasattr(topology, "rows"):
         raise GeometryError(f"expected a knit_topology Topology, got {type(topology).__name__}",
                             what="topology")
+    budget.check(budget.estimate(topology, p), limits)
     basis = catmull_rom(p.tension)
     f = loop_frames(topology, p)
     kn = loop_knots(f, p)

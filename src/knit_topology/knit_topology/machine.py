@@ -346,7 +346,7 @@ class Machine:
         """Work done: counts the budgets bound (and the ids stack merges copied)."""
         return {"loops": len(self.l_rec), "rows": len(self.rows), "transfer_ops": self.n_xfer_ops,
                 "transfers": len(self._xrec), "loop_moves": self.n_moves, "ids_copied": self.ids_copied,
-                "max_stack": self.max_held}
+                "max_stack": max(self.max_held, 1 if self.l_rec else 0)}
 
 
 def _fmt(x: float) -> str:
