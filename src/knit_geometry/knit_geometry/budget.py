@@ -7,6 +7,8 @@ well under a second, instead of running for minutes. Defaults: ``REST_LIMITS`` (
 """
 from __future__ import annotations
 
+import numpy as np
+
 from .params import GeometryError
 
 REST_LIMITS = {
@@ -30,33 +32,49 @@ class RestStateLimitError(GeometryError):
 
 def estimate(topology, params) -> dict:
     """Counts a build of ``topology`` with ``params`` (GeometryParams) will produce; no geometry is computed."""
-    rows = [r for r in topology.rows if len(r.loops) > 0]
+    n_rows = len(topology.rows)
+    row_loops = np.fromiter((len(r.loops) for r in topology.rows), np.int64, n_rows)
+    row_yarn = np.fromiter((r.yarn for r in topology.rows), np.int64, n_rows)
+    n_through = np.fromiter((len(l.through) for l in topology.loops), np.int64, len(topology.loops))
+    tucks = any(int(l.kind) == 1 for l in topology.loops)
+    return _estimate(row_loops, row_yarn, n_through, tucks or bool(topology.transfers), params)
+
+
+def estimate_fields(f, params) -> dict:
+    """The same counts from Topology message fields (knit_ros.msgconv.arrays), with numpy only: the rest-state
+    node checks its budgets on these before rebuilding any Loop object."""
+    get = f.__getitem__ if isinstance(f, dict) else (lambda k: getattr(f, k))
+    loop_row = np.asarray(get("loop_row"), np.int64)
+    n_rows = len(get("row_direction"))
+    if loop_row.size and (loop_row.min() < 0 or loop_row.max() >= n_rows):
+        raise GeometryError(f"loop_row names a row outside 0..{n_rows - 1}", what="topology.loop_row")
+    row_loops = np.bincount(loop_row, minlength=n_rows)
+    child = np.asarray(get("through_child"), np.int64)
+    n_through = np.bincount(child, minlength=len(loop_row)) if child.size else np.zeros(len(loop_row), np.int64)
+    special = bool(len(get("transfer_row"))) or bool(np.any(np.asarray(get("loop_kind")) == 1))
+    return _estimate(row_loops, np.asarray(get("row_yarn"), np.int64), n_through, special, params)
+
+
+def _estimate(row_loops, row_yarn, n_through, special, params) -> dict:
+    used = row_loops > 0
     if params.yarn_mode == "per_row":
-        points = sum(8 * len(r.loops) + 3 for r in rows)
-        yarns = len(rows)
+        points = int(np.sum(8 * row_loops[used] + 3))
+        yarns = int(used.sum())
     else:
-        per_yarn: dict[int, list[int]] = {}
-        for r in rows:
-            c = per_yarn.setdefault(r.yarn, [0, 0])
-            c[0] += 8 * len(r.loops) + 1
-            c[1] += 1
-        points = sum(2 + s + TURN_POINTS * (n - 1) for s, n in per_yarn.values())
-        yarns = len(per_yarn)
-    pulls = 0
-    special = bool(topology.transfers)
-    for l in topology.loops:
-        k = len(l.through)
-        pulls += k
-        if k > 1 or int(l.kind) == 1:
-            special = True
+        ys, inv = np.unique(row_yarn[used], return_inverse=True)
+        per = np.bincount(inv, weights=8 * row_loops[used] + 1, minlength=len(ys))
+        nrow = np.bincount(inv, minlength=len(ys))
+        points = int(np.sum(2 + per + TURN_POINTS * (nrow - 1)))
+        yarns = len(ys)
+    pulls = int(n_through.sum())
+    special = special or bool(np.any(n_through > 1))
     per_pull = 4 if params.constraint_mode == "symmetric" else 2
-    segments = points - 3 * yarns
     relax = params.relax_iterations > 0 and special
     return {
-        "loops": len(topology.loops), "rows": len(rows), "yarns": yarns, "control_points": points,
+        "loops": int(len(n_through)), "rows": int(used.sum()), "yarns": yarns, "control_points": points,
         "pull_throughs": pulls, "constraints": per_pull * pulls, "springs": 4 * pulls,
         "binding_entries": 9 * per_pull * pulls + 8 * 4 * pulls,
-        "relaxed": relax, "relax_samples": SAMPLES_PER_SEGMENT * segments if relax else 0,
+        "relaxed": relax, "relax_samples": SAMPLES_PER_SEGMENT * (points - 3 * yarns) if relax else 0,
         "dofs": 3 * points,
     }
 

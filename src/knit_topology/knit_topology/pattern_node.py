@@ -6,17 +6,18 @@ import os
 from rclpy.node import Node
 from std_msgs.msg import String
 
+from knit_interfaces.msg import Status
 from knit_interfaces.msg import Topology as TopologyMsg
 from knit_interfaces.srv import LoadPattern
 from knit_ros.msgconv import fill
 from knit_ros.node import StatusReporter, run
 from knit_ros.qos import LATCHED, PATTERN_TEXT, TOPOLOGY
 
-from . import convert, load_named, parse
+from . import DEFAULT_LIMITS, convert, load_named, parse
 from .errors import PatternError
 from .live import FileWatch, PatternSource
 
-MAX_FILE_BYTES = 1 << 20
+MAX_WARNINGS = 20   # warnings published per topology (each already counts its repeats)
 
 
 class PatternNode(Node):
@@ -25,9 +26,14 @@ class PatternNode(Node):
         self.declare_parameter("pattern_file", "")
         self.declare_parameter("tying", "jersey20")   # named tying used when no file is given
         self.declare_parameter("poll_period", 0.02)   # s; file changes are seen within this period
+        # Machine profile ("" = the pattern's header, else legacy) and the parser's work budgets (README "Limits").
+        self.declare_parameter("machine", "")
+        self.declare_parameter("empty_transfer", "warn")
+        for name, value in DEFAULT_LIMITS.items():
+            self.declare_parameter(name, int(value))
         self.status = StatusReporter(self)
         self.pub = self.create_publisher(TopologyMsg, TOPOLOGY, LATCHED)
-        self.source = PatternSource(lambda raw, fmt, src: parse(raw, format=fmt, source=src))
+        self.source = PatternSource(lambda raw, fmt, src: parse(raw, format=fmt, source=src, **self._options()))
         self.create_subscription(String, PATTERN_TEXT, self._on_text, 10)
         self.create_service(LoadPattern, "~/load_pattern", self._on_service)
 
@@ -49,9 +55,10 @@ class PatternNode(Node):
         path = self.watch.path
         try:
             size = os.path.getsize(path)
-            if size > MAX_FILE_BYTES:
-                raise PatternError(f"{path}: file is {size} bytes, over the {MAX_FILE_BYTES}-byte limit",
-                                   code="file_too_large", source=path)
+            max_bytes = self._options()["max_bytes"]
+            if size > max_bytes:
+                raise PatternError(f"{path}: file is {size} bytes, over the limit max_bytes={max_bytes} (raise it "
+                                   f"with the ROS parameter max_bytes)", code="file_too_large", source=path)
             with open(path, "rb") as f:
                 data = f.read()
         except PatternError as exc:
@@ -62,6 +69,13 @@ class PatternNode(Node):
             return
         fmt = "knitout" if path.endswith(".k") else ("alphabet" if path.endswith(".knit") else None)
         self._handle(self.source.load(data, path, fmt), path)
+
+    def _options(self) -> dict:
+        """Parse options from the parameters (read at each parse, so a `ros2 param set` applies to the next)."""
+        opts = {name: int(self.get_parameter(name).value) for name in DEFAULT_LIMITS}
+        opts["machine"] = str(self.get_parameter("machine").value)
+        opts["empty_transfer"] = str(self.get_parameter("empty_transfer").value)
+        return opts
 
     def _on_text(self, msg: String):
         self._handle(self.source.load(msg.data, PATTERN_TEXT), PATTERN_TEXT)
@@ -96,8 +110,12 @@ class PatternNode(Node):
         msg.pattern_text = text
         msg.header.stamp = self.get_clock().now().to_msg()
         self.pub.publish(msg)
-        self.status.ok(f"topology {msg.generation}: {len(topo.loops)} loops, {len(topo.rows)} rows from {source}",
-                       source=source, generation=msg.generation)
+        self.status.ok(f"topology {msg.generation}: {len(topo.loops)} loops, {len(topo.rows)} rows from {source}"
+                       f" (machine {topo.profile}, {len(topo.warnings)} warnings)", source=source,
+                       generation=msg.generation)
+        for w in topo.warnings[:MAX_WARNINGS]:  # after the OK: the latest verdict says what to look at
+            self.status.report(Status.WARN, w.code, str(w), source=source, line=w.line, column=w.column,
+                               generation=msg.generation)
 
 
 def _named_text(name: str) -> str:
