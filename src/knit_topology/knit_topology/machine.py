@@ -81,7 +81,7 @@ class Machine:
         self.used_hi: int | None = None
         self.settings: tuple = ()      # machine settings in force, copied into each row
         self._warn: dict[str, PatternWarning] = {}
-        self._row = None  # [direction, racking, yarn, loops, source_line]
+        self._row = None  # [direction, racking, yarn, loops, source_line, settings]
 
     # -- helpers -----------------------------------------------------------------------------
     def error(self, cls, code, msg, line, col):
@@ -146,7 +146,7 @@ class Machine:
     # -- rows --------------------------------------------------------------------------------
     def begin_row(self, direction: int, yarn: int, source_line: int) -> None:
         self.end_row()
-        self._row = [direction, self.rack, yarn, [], source_line]
+        self._row = [direction, self.rack, yarn, [], source_line, self.settings]
 
     def end_row(self) -> None:
         r = self._row
@@ -156,7 +156,7 @@ class Machine:
                                  self.max_rows, source=self.source, line=r[4], code="too-many-rows",
                                  at_least=True)
             self.rows.append(Row(index=len(self.rows), direction=r[0], racking=r[1], yarn=r[2],
-                                 loops=tuple(r[3]), source_line=r[4], settings=self.settings))
+                                 loops=tuple(r[3]), source_line=r[4], settings=r[5]))
         self._row = None
 
     @property
