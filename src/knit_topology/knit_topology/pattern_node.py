@@ -113,9 +113,13 @@ class PatternNode(Node):
         self.status.ok(f"topology {msg.generation}: {len(topo.loops)} loops, {len(topo.rows)} rows from {source}"
                        f" (machine {topo.profile}, {len(topo.warnings)} warnings)", source=source,
                        generation=msg.generation)
-        for w in topo.warnings[:MAX_WARNINGS]:  # after the OK: the latest verdict says what to look at
-            self.status.report(Status.WARN, w.code, str(w), source=source, line=w.line, column=w.column,
-                               generation=msg.generation)
+        if topo.warnings:  # one WARN after the OK (a latched depth-1 topic keeps the last): it lists them all
+            ws = topo.warnings[:MAX_WARNINGS]
+            more = len(topo.warnings) - len(ws)
+            self.status.report(Status.WARN, ws[0].code if len(ws) == 1 else "pattern_warnings",
+                               f"topology {msg.generation}: {len(topo.warnings)} warning(s): "
+                               + "; ".join(str(w) for w in ws) + (f"; and {more} more" if more else ""),
+                               source=source, line=ws[0].line, column=ws[0].column, generation=msg.generation)
 
 
 def _named_text(name: str) -> str:
