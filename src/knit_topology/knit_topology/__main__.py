@@ -15,7 +15,7 @@ def summary(t) -> str:
             f"({', '.join(f'{v} {k}' for k, v in sorted(beds.items()))}; "
             f"{', '.join(f'{v} {k}' for k, v in sorted(kinds.items()))}), "
             f"needles {t.min_needle}..{t.min_needle + t.needle_count - 1}, {len(t.transfers)} transfers, "
-            f"{len(t.pull_through_pairs())} pull-throughs, {len(t.unconsumed)} unconsumed")
+            f"{len(t.pull_through_pairs())} pull-throughs, {len(t.unconsumed)} unconsumed, machine {t.profile}")
 
 
 def main(argv=None) -> int:
@@ -30,7 +30,10 @@ def main(argv=None) -> int:
         targets = [(load_file, a) for a in args]
     for fn, name in targets:
         try:
-            print(summary(fn(name)))
+            t = fn(name)
+            print(summary(t))
+            for w in t.warnings:
+                print(f"  {w}")
         except PatternError as e:
             print(f"error: {e}", file=sys.stderr)
             status = 1
