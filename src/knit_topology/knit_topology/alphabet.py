@@ -216,6 +216,7 @@ class _Parser:
         """Compile the text into a tree of rows and blocks, counting rows, loops and transfers as it goes:
         a budget is refused as soon as the part read so far exceeds it (an open block counts once)."""
         lim = self.lim
+        self.prescan(text)
         header, hlines = {}, {}
         self.profile = None
         bed_width = max_rack = None
@@ -275,6 +276,24 @@ class _Parser:
             raise self.err("empty pattern (no rows)", 0, 0, code="empty")
         self.counts = stack[0][3]
         return root, header, bed_width, max_rack
+
+    def prescan(self, text):
+        """Lower bounds before compiling anything: every row line is at least one row and every g/e/v/n symbol at
+        least one loop (repeats only multiply). A budget already crossed is refused at that line, cheaply."""
+        max_rows, max_loops = self.lim["max_rows"], self.lim["max_loops"]
+        rows = loops = 0
+        for ln, raw in lines(text):
+            t = raw.split("#", 1)[0].strip(" \t")
+            if not t or t[0] in "@}" or t == "{":
+                continue
+            rows += 1
+            loops += t.count("g") + t.count("e") + t.count("v") + t.count("n")
+            if rows > max_rows:
+                raise over_limit("rows (lines after expanding repeats)", rows, "max_rows", max_rows,
+                                 source=self.source, line=ln, code="too-many-rows", at_least=True)
+            if loops > max_loops:
+                raise over_limit("loops", loops, "max_loops", max_loops, source=self.source, line=ln,
+                                 code="too-many-loops", at_least=True)
 
     def add(self, stack, counts, ln):
         """Add a row's or a closed block's counts to the innermost block; check the totals read so far."""

@@ -86,11 +86,18 @@ def test_one_mib_alphabet_file_gets_its_limit_error_after_a_bounded_number_of_li
     with pytest.raises(kt.LimitError) as e:
         kt.load_file(p)
     assert e.value.limit == "max_loops" and e.value.line == 2001
-    assert ops["rows"] == 2001 and ops["knit"] == 0        # 2,001 of 10,381 lines compiled, nothing run
+    assert ops["rows"] == 0 and ops["knit"] == 0           # refused by the pre-scan: no line compiled
     p.write_text("g\n" * 500_000)
     with pytest.raises(kt.LimitError) as e:
         kt.load_file(p)
     assert (e.value.limit, e.value.line) == ("max_rows", 10_001)
+
+
+def test_repeats_past_the_prescan_are_refused_as_they_are_read(ops):
+    # 100 short lines pass the symbol pre-scan; their repeats cross the budget at line 21
+    with pytest.raises(kt.LimitError) as e:
+        kt.parse_alphabet("{g*200}*50\n" * 100)
+    assert (e.value.limit, e.value.line) == ("max_loops", 21) and ops["rows"] == 21 and ops["knit"] == 0
 
 
 def test_nested_repeats_are_counted_while_open():
