@@ -22,20 +22,24 @@ def _samples(yarns, offsets, tension, per):
         u = np.linspace(0.0, 1.0, per, endpoint=False)
         segs.append(np.repeat(np.arange(nseg), per)); us.append(np.tile(u, nseg)); yid.append(np.full(nseg * per, i))
     seg, u, yid = np.concatenate(segs), np.concatenate(us), np.concatenate(yid)
-    W = catmull_rom(tension).weights(u)                                 # (m, 4)
+    # every segment is sampled at the same u: the basis weights of one segment, repeated
+    W = np.tile(catmull_rom(tension).weights(np.linspace(0.0, 1.0, per, endpoint=False)), (len(u) // per, 1))
     I = offsets[yid][:, None] + seg[:, None] + np.arange(4)             # (m, 4) global control points
     return W, I, yid
 
 
 def relax_clearance(yarns, tension: float, radius: float, target_ratio: float = 2.05,
-                    iterations: int = 60, per_segment: int = 12, exclude_ratio: float = 1.5 * np.pi):
+                    iterations: int = 60, per_segment: int = 12, exclude_ratio: float = 1.5 * np.pi,
+                    focus: np.ndarray | None = None):
     """Return (new yarns, iterations used, smallest examined distance in radii before the last pass).
 
     The first pass examines every sample; later passes only the region where points can move: samples
     that share a control point with a too-close pair, and every sample within target + 3 radii of those
     (a point moves less than 1.5 radii in all). When a pair brings in a control point outside that
     region, the region is grown from a full pass again. So a fabric with a few special loops (a tuck
-    cast-on, one decrease) costs one full pass plus passes over its neighbourhood.
+    cast-on, one decrease) costs one full pass plus passes over its neighbourhood. ``focus`` (bool per
+    control point: the points of the special loops, where the layout is not the plain one) skips even
+    the full first pass: the region starts as those points' samples and their neighbourhood.
     """
     sizes = np.array([len(y) for y in yarns])
     offsets = np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64)
@@ -48,6 +52,16 @@ def relax_clearance(yarns, tension: float, radius: float, target_ratio: float = 
     region = None          # sample indices examined (None = all)
     movable = None         # control points that may move (bool), when region is set
     arc = None
+    reach = target + 3.0 * radius
+    if focus is not None and focus.any():
+        p_full = np.einsum("mj,mjd->md", W, q[I])
+        step = np.linalg.norm(np.diff(p_full, axis=0), axis=1)
+        step[yid[1:] != yid[:-1]] = 0.0
+        arc = np.concatenate([[0.0], np.cumsum(step)])
+        movable = np.asarray(focus, bool).copy()
+        near = np.flatnonzero(movable[I].any(axis=1))
+        dist, _ = cKDTree(p_full[near]).query(p_full, distance_upper_bound=reach)
+        region, tree_full = np.flatnonzero(np.isfinite(dist)), None
     for it in range(iterations):
         idx = slice(None) if region is None else region
         p = np.einsum("mj,mjd->md", W[idx], q[I[idx]])
@@ -71,7 +85,6 @@ def relax_clearance(yarns, tension: float, radius: float, target_ratio: float = 
             worst = np.inf
             break
         touched = np.unique(I[np.concatenate([a, b])].reshape(-1))
-        reach = target + 3.0 * radius
         if region is None:
             movable = np.zeros(len(q), bool)
             movable[touched] = True

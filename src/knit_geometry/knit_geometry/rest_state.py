@@ -348,12 +348,20 @@ def build_rest_state(topology, params: GeometryParams | None = None, *, limits: 
     f = loop_frames(topology, p)
     kn = loop_knots(f, p)
     yarns, ids, stitch_yarn, knot1 = _assemble(topology, f, kn, p)
-    # plain tyings are clear from the layout alone (>= 2.19 radii): relax only when some loop is special
-    if p.relax_iterations > 0 and _special_loops(topology, f, p).any():
-        yarns, _, _ = relax_clearance(yarns, p.tension, p.yarn_radius, iterations=p.relax_iterations)
     missing = np.nonzero(stitch_yarn < 0)[0]
     if missing.size:
         raise GeometryError("loop is not listed in any row", what="topology.rows", where=f"loop {missing[0]}")
+    # plain tyings are clear from the layout alone (>= 2.19 radii): relax only when some loop is special
+    special = _special_loops(topology, f, p) if p.relax_iterations > 0 else None
+    if special is not None and special.any():
+        # the special loops' control points (and their neighbourhood, inside relax) are where points may move
+        sizes = np.array([len(y) for y in yarns])
+        offs = np.concatenate([[0], np.cumsum(sizes)])
+        g1 = offs[stitch_yarn[special]] + knot1[special]
+        focus = np.zeros(offs[-1], bool)
+        focus[(g1[:, None] + np.arange(-1, 10)).reshape(-1)] = True
+        yarns, _, _ = relax_clearance(yarns, p.tension, p.yarn_radius, iterations=p.relax_iterations,
+                                      focus=focus)
     sizes = np.array([len(y) for y in yarns])
     offsets = np.concatenate([[0], np.cumsum(sizes)]).astype(np.uint32)
     n_y = len(yarns)
