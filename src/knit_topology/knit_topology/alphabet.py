@@ -311,11 +311,9 @@ class _Parser:
 
     def machine(self, header, hlines):
         """Resolve the machine profile once the headers are read; (bed width, max rack)."""
-        from .errors import PatternError as _PE
-
         try:
             prof, note = select_profile(self.lim["machine"], header.get("machine"), "@machine")
-        except _PE as e:
+        except PatternError as e:
             ln, col = hlines.get("machine", (0, 0))
             raise self.err(e.message, ln, col, code=e.code, cls=MachineError) from None
         self.profile = prof

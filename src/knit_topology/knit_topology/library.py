@@ -5,7 +5,7 @@ import os
 from pathlib import Path
 
 from .alphabet import parse_alphabet
-from .errors import LimitError, PatternError
+from .errors import PatternError
 from .knitout import parse_knitout, parse_knitout_lines
 from ._text import check_bytes, check_counts, file_chunks, file_lines, knitout_counts, limits as _limits
 

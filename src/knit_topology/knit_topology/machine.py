@@ -27,7 +27,7 @@ change topology: a knit pulls through all of them together).
 """
 from __future__ import annotations
 
-from .errors import LimitError, MachineError, PatternWarning, over_limit
+from .errors import MachineError, PatternWarning, over_limit
 from .model import Bed, Loop, LoopKind, Row, Topology, Transfer
 from .profiles import MachineProfile
 
