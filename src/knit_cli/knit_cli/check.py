@@ -13,12 +13,15 @@ import json
 import sys
 import time
 
-# Scaling law of the per-step cost (an estimate, not a measurement of the program): the implicit DMS step is a
-# sparse banded solve, so its cost grows about linearly with the degrees of freedom. Reference: the default
-# scene (9,780 DoFs) runs at 1.04x real time with dt = 0.05 s, i.e. 48 ms per step (README, measured).
+# Scaling law of the per-step cost (an estimate, not a measurement of the program): an implicit DMS step is
+# dominated by a sparse direct factorization of the fabric's KKT matrix, whose cost for a 2D mesh grows as N^1.5
+# with a nested-dissection ordering (George 1973). Anchor: the default scene (9,780 DoFs) runs at 1.04x real time
+# with dt = 0.05 s, i.e. 48 ms per step (README, measured). Today's engine does worse on large fabrics (README,
+# "Known limits"), so read the figure as what a well-ordered solver would need.
 REF_DOFS = 9_780
 REF_STEP_S = 0.048
 REF_DT = 0.05
+EXPONENT = 1.5
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -85,11 +88,12 @@ def check(path: str, args) -> dict:
             out["rest_state"]["within_limits"] = False
             out["rest_state"]["limit_error"] = str(e)
         dofs = est["dofs"]
-        step = REF_STEP_S * dofs / REF_DOFS
+        step = REF_STEP_S * (dofs / REF_DOFS) ** EXPONENT
         out["simulation"] = {"dofs": dofs, "estimated_step_s": round(step, 4),
                              "estimated_real_time_factor": round(REF_DT / step, 3) if step else None,
-                             "scaling_law": f"step time ~ {REF_STEP_S * 1e3:.0f} ms x DoFs / {REF_DOFS:,} "
-                                            f"(linear; the default scene's measured step at dt {REF_DT} s)"}
+                             "scaling_law": f"step time ~ {REF_STEP_S * 1e3:.0f} ms x (DoFs / {REF_DOFS:,})^"
+                                            f"{EXPONENT} (sparse factorization of a 2D fabric, anchored on the "
+                                            f"default scene's measured step at dt {REF_DT} s)"}
     except kg.GeometryError as e:
         out["rest_state"] = {"error": str(e)}
     out["ok"] = True
