@@ -12,7 +12,11 @@ KNITOUT_BITS = [";!knitout-2\n", ";;Carriers: 1 2\n", "in 1\n", "inhook 1\n", "r
                 "knit + f0 1\n", "knit - b1 1\n", "tuck + f1 1\n", "split + f0 b0 1\n", "xfer f0 b0\n",
                 "xfer b0 f1\n", "rack 1\n", "rack -0.5\n", "drop f0\n", "amiss b1\n", "miss + f2 1\n",
                 "stitch 5 5\n", "x-speed-number 3\n", "knit + fs1 1\n", "knit + f 1\n", "; c\n", "\n",
-                "knit + f-3 2\n", "pause\n", "zzz\n"]
+                "knit + f-3 2\n", "pause\n", "zzz\n",
+                # machine profiles, sliders, extensions (issue 15)
+                ";;Machine: SWG091N2\n", ";;Machine: Kniterate\n", ";;Machine: Brother\n", "xfer f1 bs1\n",
+                "xfer bs1 f1\n", "xfer fs0 b0\n", "tuck - bs2 1\n", "rack 0.25\n", "rack 7\n", "x-made-up 2\n",
+                "x-stitch-number 61\n", "outhook 1\n", ";;X-Thing: 1\n"]
 
 
 def _check(parse, data):
