@@ -73,7 +73,7 @@ def check(path: str, args) -> dict:
         loop_beds=beds, transfers=len(topo.transfers), transfer_ops=st.get("transfer_ops", 0),
         loops_moved=st.get("loop_moves", 0), max_stack=st.get("max_stack", 0),
         needles=[topo.min_needle, topo.min_needle + topo.needle_count - 1],
-        racking=sorted({r.racking for r in topo.rows}),
+        racking=sorted({r.racking for r in topo.rows} | {x.racking for x in topo.transfers}),
         settings=topo.header.get("settings", ""), warnings=[str(w) for w in topo.warnings],
         warning_codes=[w.code for w in topo.warnings])
     try:
@@ -89,8 +89,8 @@ def check(path: str, args) -> dict:
             out["rest_state"]["limit_error"] = str(e)
         dofs = est["dofs"]
         step = REF_STEP_S * (dofs / REF_DOFS) ** EXPONENT
-        out["simulation"] = {"dofs": dofs, "estimated_step_s": round(step, 4),
-                             "estimated_real_time_factor": round(REF_DT / step, 3) if step else None,
+        out["simulation"] = {"dofs": dofs, "estimated_step_s": float(f"{step:.3g}"),
+                             "estimated_real_time_factor": float(f"{REF_DT / step:.3g}") if step else None,
                              "scaling_law": f"step time ~ {REF_STEP_S * 1e3:.0f} ms x (DoFs / {REF_DOFS:,})^"
                                             f"{EXPONENT} (sparse factorization of a 2D fabric, anchored on the "
                                             f"default scene's measured step at dt {REF_DT} s)"}
@@ -127,8 +127,8 @@ def render(r: dict) -> str:
         if not rs["within_limits"]:
             lines.append(f"    over budget: {rs['limit_error']}")
         s = r["simulation"]
-        lines.append(f"  simulation: {s['dofs']:,} DoFs; estimated {s['estimated_step_s'] * 1e3:.0f} ms per step "
-                     f"(~{s['estimated_real_time_factor']}x real time at dt {REF_DT} s) -- an estimate: "
+        lines.append(f"  simulation: {s['dofs']:,} DoFs; estimated {s['estimated_step_s'] * 1e3:.3g} ms per step "
+                     f"(~{s['estimated_real_time_factor']:g}x real time at dt {REF_DT} s) -- an estimate: "
                      f"{s['scaling_law']}")
     return "\n".join(lines)
 
