@@ -98,3 +98,14 @@ def check(est: dict, limits: dict | None = None, *, where: str = "") -> None:
                 f"{name}={value:,} (raise it with the {name}= argument of build_rest_state or the rest_state "
                 f"node's ROS parameter {name}, e.g. -p {name}:={max(2 * est[key], value)})",
                 limit=name, value=value, count=int(est[key]))
+
+
+def declare(node) -> None:
+    """Declare each budget as an integer ROS parameter of ``node`` (duck-typed: no rclpy here)."""
+    for name, value in REST_LIMITS.items():
+        if not node.has_parameter(name):
+            node.declare_parameter(name, int(value))
+
+
+def read(node) -> dict:
+    return {name: int(node.get_parameter(name).value) for name in REST_LIMITS}

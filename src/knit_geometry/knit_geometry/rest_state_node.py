@@ -16,8 +16,7 @@ from knit_ros.qos import LATCHED, MARKERS, REST_STATE, TOPOLOGY
 from knit_sim.spline import catmull_rom
 from knit_topology import convert
 
-from . import REST_LIMITS, GeometryParams, build_rest_state, to_fields
-from .budget import check as check_budget, estimate_fields
+from . import GeometryParams, budget, build_rest_state, to_fields
 
 _SCALARS = (bool, int, float, str)
 
@@ -33,8 +32,7 @@ class RestStateNode(Node):
             if isinstance(value, _SCALARS):
                 self.declare_parameter(f.name, value)
                 self._param_names.append(f.name)
-        for name, value in REST_LIMITS.items():   # work budgets, checked on the topology's counts first
-            self.declare_parameter(name, int(value))
+        budget.declare(self)   # work budgets, checked on the topology's counts first (README "Limits")
         self.status = StatusReporter(self)
         self.pub = self.create_publisher(RestStateMsg, REST_STATE, LATCHED)
         self.markers = self.create_publisher(MarkerArray, MARKERS, LATCHED)
@@ -49,8 +47,8 @@ class RestStateNode(Node):
         try:
             fields = arrays(msg)
             params = self._params()
-            limits = {name: int(self.get_parameter(name).value) for name in REST_LIMITS}
-            check_budget(estimate_fields(fields, params), limits)   # before any Loop is rebuilt
+            limits = budget.read(self)
+            budget.check(budget.estimate_fields(fields, params), limits)   # before any Loop is rebuilt
             topo = convert.from_fields(fields)
             rest = build_rest_state(topo, params, limits=limits)
             out = fill(RestStateMsg(), to_fields(rest))

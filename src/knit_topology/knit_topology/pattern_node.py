@@ -13,11 +13,9 @@ from knit_ros.msgconv import fill
 from knit_ros.node import StatusReporter, run
 from knit_ros.qos import LATCHED, PATTERN_TEXT, TOPOLOGY
 
-from . import DEFAULT_LIMITS, convert, load_named, parse
+from . import convert, load_named, node_options, parse
 from .errors import PatternError
 from .live import FileWatch, PatternSource
-
-MAX_WARNINGS = 20   # warnings published per topology (each already counts its repeats)
 
 
 class PatternNode(Node):
@@ -26,14 +24,11 @@ class PatternNode(Node):
         self.declare_parameter("pattern_file", "")
         self.declare_parameter("tying", "jersey20")   # named tying used when no file is given
         self.declare_parameter("poll_period", 0.02)   # s; file changes are seen within this period
-        # Machine profile ("" = the pattern's header, else legacy) and the parser's work budgets (README "Limits").
-        self.declare_parameter("machine", "")
-        self.declare_parameter("empty_transfer", "warn")
-        for name, value in DEFAULT_LIMITS.items():
-            self.declare_parameter(name, int(value))
+        node_options.declare(self)   # machine, empty_transfer and the parse budgets (README "Limits")
         self.status = StatusReporter(self)
         self.pub = self.create_publisher(TopologyMsg, TOPOLOGY, LATCHED)
-        self.source = PatternSource(lambda raw, fmt, src: parse(raw, format=fmt, source=src, **self._options()))
+        self.source = PatternSource(lambda raw, fmt, src: parse(raw, format=fmt, source=src,
+                                                                       **node_options.read(self)))
         self.create_subscription(String, PATTERN_TEXT, self._on_text, 10)
         self.create_service(LoadPattern, "~/load_pattern", self._on_service)
 
@@ -55,7 +50,7 @@ class PatternNode(Node):
         path = self.watch.path
         try:
             size = os.path.getsize(path)
-            max_bytes = self._options()["max_bytes"]
+            max_bytes = node_options.read(self)["max_bytes"]
             if size > max_bytes:
                 raise PatternError(f"{path}: file is {size} bytes, over the limit max_bytes={max_bytes} (raise it "
                                    f"with the ROS parameter max_bytes)", code="file_too_large", source=path)
@@ -69,13 +64,6 @@ class PatternNode(Node):
             return
         fmt = "knitout" if path.endswith(".k") else ("alphabet" if path.endswith(".knit") else None)
         self._handle(self.source.load(data, path, fmt), path)
-
-    def _options(self) -> dict:
-        """Parse options from the parameters (read at each parse, so a `ros2 param set` applies to the next)."""
-        opts = {name: int(self.get_parameter(name).value) for name in DEFAULT_LIMITS}
-        opts["machine"] = str(self.get_parameter("machine").value)
-        opts["empty_transfer"] = str(self.get_parameter("empty_transfer").value)
-        return opts
 
     def _on_text(self, msg: String):
         self._handle(self.source.load(msg.data, PATTERN_TEXT), PATTERN_TEXT)
@@ -113,13 +101,11 @@ class PatternNode(Node):
         self.status.ok(f"topology {msg.generation}: {len(topo.loops)} loops, {len(topo.rows)} rows from {source}"
                        f" (machine {topo.profile}, {len(topo.warnings)} warnings)", source=source,
                        generation=msg.generation)
-        if topo.warnings:  # one WARN after the OK (a latched depth-1 topic keeps the last): it lists them all
-            ws = topo.warnings[:MAX_WARNINGS]
-            more = len(topo.warnings) - len(ws)
-            self.status.report(Status.WARN, ws[0].code if len(ws) == 1 else "pattern_warnings",
-                               f"topology {msg.generation}: {len(topo.warnings)} warning(s): "
-                               + "; ".join(str(w) for w in ws) + (f"; and {more} more" if more else ""),
-                               source=source, line=ws[0].line, column=ws[0].column, generation=msg.generation)
+        report = node_options.warning_report(topo, msg.generation)   # one WARN after the OK, listing them
+        if report:
+            code, text, line, column = report
+            self.status.report(Status.WARN, code, text, source=source, line=line, column=column,
+                               generation=msg.generation)
 
 
 def _named_text(name: str) -> str:
