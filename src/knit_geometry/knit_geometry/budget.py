@@ -33,11 +33,14 @@ class RestStateLimitError(GeometryError):
 def estimate(topology, params) -> dict:
     """Counts a build of ``topology`` with ``params`` (GeometryParams) will produce; no geometry is computed."""
     n_rows = len(topology.rows)
+    loops = topology.loops
     row_loops = np.fromiter((len(r.loops) for r in topology.rows), np.int64, n_rows)
     row_yarn = np.fromiter((r.yarn for r in topology.rows), np.int64, n_rows)
-    n_through = np.fromiter((len(l.through) for l in topology.loops), np.int64, len(topology.loops))
-    tucks = any(int(l.kind) == 1 for l in topology.loops)
-    return _estimate(row_loops, row_yarn, n_through, tucks or bool(topology.transfers), params)
+    row_rack = np.fromiter((r.racking for r in topology.rows), float, n_rows)
+    n_through = np.fromiter((len(l.through) for l in loops), np.int64, len(loops))
+    a = np.array([(l.row, l.needle, int(l.bed), int(l.kind)) for l in loops], dtype=float).reshape(-1, 4)
+    return _estimate(row_loops, row_yarn, row_rack, n_through, a[:, 0].astype(np.int64), a[:, 1], a[:, 2],
+                     bool(np.any(a[:, 3] == 1)) or bool(topology.transfers), params)
 
 
 def estimate_fields(f, params) -> dict:
@@ -48,14 +51,34 @@ def estimate_fields(f, params) -> dict:
     n_rows = len(get("row_direction"))
     if loop_row.size and (loop_row.min() < 0 or loop_row.max() >= n_rows):
         raise GeometryError(f"loop_row names a row outside 0..{n_rows - 1}", what="topology.loop_row")
+    needle = np.asarray(get("loop_needle"), float)
+    bed = np.asarray(get("loop_bed"), float)
+    if needle.shape != loop_row.shape or bed.shape != loop_row.shape:
+        raise GeometryError("loop_needle / loop_bed differ in length from loop_row", what="topology.loop_row")
     row_loops = np.bincount(loop_row, minlength=n_rows)
     child = np.asarray(get("through_child"), np.int64)
     n_through = np.bincount(child, minlength=len(loop_row)) if child.size else np.zeros(len(loop_row), np.int64)
     special = bool(len(get("transfer_row"))) or bool(np.any(np.asarray(get("loop_kind")) == 1))
-    return _estimate(row_loops, np.asarray(get("row_yarn"), np.int64), n_through, special, params)
+    return _estimate(row_loops, np.asarray(get("row_yarn"), np.int64), np.asarray(get("row_racking"), float),
+                     n_through, loop_row, needle, bed, special, params)
 
 
-def _estimate(row_loops, row_yarn, n_through, special, params) -> dict:
+def _estimate(row_loops, row_yarn, row_rack, n_through, loop_row, loop_needle, loop_bed, special, params) -> dict:
+    # relaxation runs when some loop is special (rest_state._special_loops): tucks, transfers and stacks (above),
+    # floats over empty needles, yarns that skip rows, back-bed loops under a racking that changes (conservative)
+    if not special and len(loop_row) > 1:
+        pos = loop_needle + np.where(loop_bed == 1, row_rack[loop_row], 0.0) if len(row_rack) else loop_needle
+        same_row = loop_row[1:] == loop_row[:-1]
+        special = bool(np.any(same_row & (np.abs(np.diff(pos)) > 1.01)))
+        special = special or (bool(np.any(loop_bed == 1)) and len(np.unique(row_rack)) > 1)
+        if not special:
+            last: dict[int, int] = {}
+            for r in np.flatnonzero(row_loops > 0).tolist():
+                y = int(row_yarn[r])
+                if y in last and last[y] != r - 1:
+                    special = True
+                    break
+                last[y] = r
     used = row_loops > 0
     if params.yarn_mode == "per_row":
         points = int(np.sum(8 * row_loops[used] + 3))

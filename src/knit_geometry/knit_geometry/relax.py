@@ -73,6 +73,14 @@ def relax_clearance(yarns, tension: float, radius: float, target_ratio: float = 
             sid = np.arange(len(W))
         else:
             sid = region
+            # keep the arc lengths current where points moved (the exclusion of a yarn's own neighbours)
+            p_full[region] = p
+            k = np.union1d(region, region - 1)
+            k = k[(k >= 0) & (k < len(step))]
+            d = np.linalg.norm(p_full[k + 1] - p_full[k], axis=1)
+            d[yid[k + 1] != yid[k]] = 0.0
+            step[k] = d
+            arc = np.concatenate([[0.0], np.cumsum(step)])
         pairs = cKDTree(p).query_pairs(target, output_type="ndarray")
         if len(pairs):
             a, b = sid[pairs[:, 0]], sid[pairs[:, 1]]
@@ -91,7 +99,7 @@ def relax_clearance(yarns, tension: float, radius: float, target_ratio: float = 
             near = np.flatnonzero(movable[I].any(axis=1))          # samples that can move
             dist, _ = cKDTree(p[near]).query(p, distance_upper_bound=reach)
             region = np.flatnonzero(np.isfinite(dist))
-            p_full, tree_full = p, None                              # positions outside the region stay put
+            p_full, tree_full = p.copy(), None                       # positions outside the region stay put
             pos = p
         else:
             pos = None
@@ -102,7 +110,7 @@ def relax_clearance(yarns, tension: float, radius: float, target_ratio: float = 
                 grow[np.flatnonzero(np.isin(I, new).any(axis=1))] = True
                 grow[region] = False
                 if tree_full is None:
-                    tree_full = cKDTree(p_full)
+                    tree_full = cKDTree(p_full, copy_data=True)
                 extra = tree_full.query_ball_point(p_full[np.flatnonzero(grow)], reach)
                 add = np.unique(np.concatenate([np.asarray(e, np.int64) for e in extra] + [np.flatnonzero(grow)]))
                 region = np.union1d(region, add)

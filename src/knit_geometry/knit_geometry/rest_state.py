@@ -319,7 +319,7 @@ def _bindings(topo, p: GeometryParams, yarns, offsets, stitch_yarn, knot1_index,
 
 def _special_loops(topo, f: LoopFrames, p: GeometryParams) -> np.ndarray:
     """Loops whose layout is not the plain stitch: tucks, stacks, transfers, cable crossings, floats
-    over empty needles (bool per loop)."""
+    over empty needles, the ends of a yarn's rows when it skips rows (bool per loop)."""
     sp = (f.tuck | (f.stack > 1) | (f.feet_depth > 0) | (f.leg_dz > 0) | (f.child_dz > 0)
           | (np.abs(f.x_head - f.x_foot) > 1e-9 * p.needle_pitch))
     for row in topo.rows:
@@ -328,6 +328,16 @@ def _special_loops(topo, f: LoopFrames, p: GeometryParams) -> np.ndarray:
             gap = np.abs(np.diff(f.x_foot[lp])) > 1.01 * p.needle_pitch
             sp[lp[:-1][gap]] = True
             sp[lp[1:][gap]] = True
+    # a yarn that skips rows (stripes: another carrier knits in between) floats up its selvedge past them
+    last: dict[int, int] = {}
+    for row in topo.rows:
+        if not row.loops:
+            continue
+        prev = last.get(row.yarn)
+        if prev is not None and prev != row.index - 1:
+            sp[topo.rows[prev].loops[-1]] = True
+            sp[row.loops[0]] = True
+        last[row.yarn] = row.index
     return sp
 
 

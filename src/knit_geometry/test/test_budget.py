@@ -10,13 +10,22 @@ from knit_geometry.checks import min_clearance
 from knit_topology.generate import jersey_program
 
 
-@pytest.mark.parametrize("name", ["jersey20", "tuck", "cable", "rib2x2", "lace_eyelet.k"])
+STRIPES = (";!knitout-2\n;;Carriers: A B\nin A\nin B\n" + "".join(   # two carriers, two rows each
+    "".join(f"knit {'+' if r % 2 == 0 else '-'} f{n} {'A' if r % 4 < 2 else 'B'}\n"
+            for n in (range(10) if r % 2 == 0 else range(9, -1, -1))) for r in range(8)))
+
+
+@pytest.mark.parametrize("name", ["jersey20", "tuck", "cable", "rib2x2", "derby_rib", "lace_eyelet.k", "stripes"])
 @pytest.mark.parametrize("mode", ["continuous", "per_row"])
-def test_estimate_is_exact(name, mode):
-    topo = kt.load_named(name)
+def test_estimate_is_exact(name, mode, monkeypatch):
+    topo = kt.parse(STRIPES) if name == "stripes" else kt.load_named(name)
     p = kg.GeometryParams(yarn_mode=mode)
     est = kg.estimate(topo, p)
+    relaxed = []
+    real = rest_state.relax_clearance
+    monkeypatch.setattr(rest_state, "relax_clearance", lambda *a, **k: (relaxed.append(1), real(*a, **k))[1])
     rest = kg.build_rest_state(topo, p)
+    assert est["relaxed"] == bool(relaxed)
     assert est["control_points"] == len(rest.points) and est["yarns"] == rest.n_yarns
     assert est["constraints"] == rest.bindings.n_constraints and est["springs"] == rest.bindings.n_springs
     assert est == budget.estimate_fields(kt.convert.to_fields(topo), p)
@@ -45,6 +54,12 @@ def test_budgets_are_arguments():
     assert len(kg.build_rest_state(topo, limits={"max_control_points": 3260}).points) == 3260
     with pytest.raises(TypeError):
         kg.build_rest_state(topo, limits={"max_frobs": 1})
+
+
+def test_stripes_of_two_carriers_are_relaxed_clear():
+    # each yarn floats up its selvedge past the other carrier's two rows: relaxed like the other special loops
+    rest = kg.build_rest_state(kt.parse(STRIPES))
+    assert rest.n_yarns == 2 and min_clearance(rest).ratio > 2.0
 
 
 def test_imported_knitout_program_builds():
