@@ -11,6 +11,7 @@ import numpy as np
 
 from knit_sim.spline import catmull_rom
 
+from . import budget
 from .params import GeometryError, GeometryParams
 from .relax import relax_clearance
 from .stitch import LoopFrames, loop_frames, loop_knots
@@ -223,6 +224,18 @@ def _closest(basis, q, off_a, sa, off_b, sb, per=8, refinements=2):
     return best[0], best[1], best[2], best[3], np.linalg.norm(A - B, axis=1)
 
 
+CLOSEST_CHUNK = 2048   # pull-throughs searched at once: bounds the grid search's memory (~30 MB a chunk)
+
+
+def _closest_chunked(basis, q, off_a, sa, off_b, sb):
+    k = len(off_a)
+    if k <= CLOSEST_CHUNK:
+        return _closest(basis, q, off_a, sa, off_b, sb)
+    parts = [_closest(basis, q, off_a[i:i + CLOSEST_CHUNK], sa[i:i + CLOSEST_CHUNK], off_b[i:i + CLOSEST_CHUNK],
+                      sb[i:i + CLOSEST_CHUNK]) for i in range(0, k, CLOSEST_CHUNK)]
+    return tuple(np.concatenate([p[j] for p in parts]) for j in range(5))
+
+
 FRAME_KNOTS = (1, 9, 3, 5, 7)   # frame F0 = (knot 1 + knot 9)/2, F1 = knot 3, F2 = knot 5, F3 = knot 7
 FRAME_COND_MAX = 1e6
 
@@ -262,8 +275,8 @@ def _bindings(topo, p: GeometryParams, yarns, offsets, stitch_yarn, knot1_index,
     C = []
     for kind, cs, ps in searches:
         if npair:
-            sa, ua, sb, ub, _ = _closest(basis, q, offs[yc_a], bc[:, None] + np.array(cs),
-                                         offs[yp_a], bp[:, None] + np.array(ps))
+            sa, ua, sb, ub, _ = _closest_chunked(basis, q, offs[yc_a], bc[:, None] + np.array(cs),
+                                                 offs[yp_a], bp[:, None] + np.array(ps))
         else:
             sa = sb = np.zeros(0, np.int64); ua = ub = np.zeros(0)
         ia = offs[yc_a][:, None] + sa[:, None] + np.arange(4)
@@ -306,7 +319,7 @@ def _bindings(topo, p: GeometryParams, yarns, offsets, stitch_yarn, knot1_index,
 
 def _special_loops(topo, f: LoopFrames, p: GeometryParams) -> np.ndarray:
     """Loops whose layout is not the plain stitch: tucks, stacks, transfers, cable crossings, floats
-    over empty needles (bool per loop)."""
+    over empty needles, the ends of a yarn's rows when it skips rows (bool per loop)."""
     sp = (f.tuck | (f.stack > 1) | (f.feet_depth > 0) | (f.leg_dz > 0) | (f.child_dz > 0)
           | (np.abs(f.x_head - f.x_foot) > 1e-9 * p.needle_pitch))
     for row in topo.rows:
@@ -315,28 +328,50 @@ def _special_loops(topo, f: LoopFrames, p: GeometryParams) -> np.ndarray:
             gap = np.abs(np.diff(f.x_foot[lp])) > 1.01 * p.needle_pitch
             sp[lp[:-1][gap]] = True
             sp[lp[1:][gap]] = True
+    # a yarn that skips rows (stripes: another carrier knits in between) floats up its selvedge past them
+    last: dict[int, int] = {}
+    for row in topo.rows:
+        if not row.loops:
+            continue
+        prev = last.get(row.yarn)
+        if prev is not None and prev != row.index - 1:
+            sp[topo.rows[prev].loops[-1]] = True
+            sp[row.loops[0]] = True
+        last[row.yarn] = row.index
     return sp
 
 
 # ---------------------------------------------------------------------------------------------------
-def build_rest_state(topology, params: GeometryParams | None = None) -> RestState:
-    """Rest (as-knitted) geometry and stitch bindings of ``topology`` (a knit_topology.Topology)."""
+def build_rest_state(topology, params: GeometryParams | None = None, *, limits: dict | None = None) -> RestState:
+    """Rest (as-knitted) geometry and stitch bindings of ``topology`` (a knit_topology.Topology).
+
+    ``limits`` (budget.REST_LIMITS keys: max_control_points, max_constraints, max_relax_samples) bound the
+    work; they are checked on the topology's counts before anything is built (budget.RestStateLimitError)."""
     p = params if params is not None else GeometryParams()
     if not isinstance(p, GeometryParams):
         raise GeometryError(f"expected GeometryParams, got {type(p).__name__}", what="params")
     if not hasattr(topology, "loops") or not hasattr(topology, "rows"):
         raise GeometryError(f"expected a knit_topology Topology, got {type(topology).__name__}",
                             what="topology")
+    budget.check(budget.estimate(topology, p), limits)
     basis = catmull_rom(p.tension)
     f = loop_frames(topology, p)
     kn = loop_knots(f, p)
     yarns, ids, stitch_yarn, knot1 = _assemble(topology, f, kn, p)
-    # plain tyings are clear from the layout alone (>= 2.19 radii): relax only when some loop is special
-    if p.relax_iterations > 0 and _special_loops(topology, f, p).any():
-        yarns, _, _ = relax_clearance(yarns, p.tension, p.yarn_radius, iterations=p.relax_iterations)
     missing = np.nonzero(stitch_yarn < 0)[0]
     if missing.size:
         raise GeometryError("loop is not listed in any row", what="topology.rows", where=f"loop {missing[0]}")
+    # plain tyings are clear from the layout alone (>= 2.19 radii): relax only when some loop is special
+    special = _special_loops(topology, f, p) if p.relax_iterations > 0 else None
+    if special is not None and special.any():
+        # the special loops' control points (and their neighbourhood, inside relax) are where points may move
+        sizes = np.array([len(y) for y in yarns])
+        offs = np.concatenate([[0], np.cumsum(sizes)])
+        g1 = offs[stitch_yarn[special]] + knot1[special]
+        focus = np.zeros(offs[-1], bool)
+        focus[(g1[:, None] + np.arange(-1, 10)).reshape(-1)] = True
+        yarns, _, _ = relax_clearance(yarns, p.tension, p.yarn_radius, iterations=p.relax_iterations,
+                                      focus=focus)
     sizes = np.array([len(y) for y in yarns])
     offsets = np.concatenate([[0], np.cumsum(sizes)]).astype(np.uint32)
     n_y = len(yarns)

@@ -6,17 +6,16 @@ import os
 from rclpy.node import Node
 from std_msgs.msg import String
 
+from knit_interfaces.msg import Status
 from knit_interfaces.msg import Topology as TopologyMsg
 from knit_interfaces.srv import LoadPattern
 from knit_ros.msgconv import fill
 from knit_ros.node import StatusReporter, run
 from knit_ros.qos import LATCHED, PATTERN_TEXT, TOPOLOGY
 
-from . import convert, load_named, parse
+from . import convert, load_named, node_options, parse
 from .errors import PatternError
 from .live import FileWatch, PatternSource
-
-MAX_FILE_BYTES = 1 << 20
 
 
 class PatternNode(Node):
@@ -25,9 +24,11 @@ class PatternNode(Node):
         self.declare_parameter("pattern_file", "")
         self.declare_parameter("tying", "jersey20")   # named tying used when no file is given
         self.declare_parameter("poll_period", 0.02)   # s; file changes are seen within this period
+        node_options.declare(self)   # machine, empty_transfer and the parse budgets (README "Limits")
         self.status = StatusReporter(self)
         self.pub = self.create_publisher(TopologyMsg, TOPOLOGY, LATCHED)
-        self.source = PatternSource(lambda raw, fmt, src: parse(raw, format=fmt, source=src))
+        self.source = PatternSource(lambda raw, fmt, src: parse(raw, format=fmt, source=src,
+                                                                       **node_options.read(self)))
         self.create_subscription(String, PATTERN_TEXT, self._on_text, 10)
         self.create_service(LoadPattern, "~/load_pattern", self._on_service)
 
@@ -49,9 +50,10 @@ class PatternNode(Node):
         path = self.watch.path
         try:
             size = os.path.getsize(path)
-            if size > MAX_FILE_BYTES:
-                raise PatternError(f"{path}: file is {size} bytes, over the {MAX_FILE_BYTES}-byte limit",
-                                   code="file_too_large", source=path)
+            max_bytes = node_options.read(self)["max_bytes"]
+            if size > max_bytes:
+                raise PatternError(f"{path}: file is {size} bytes, over the limit max_bytes={max_bytes} (raise it "
+                                   f"with the ROS parameter max_bytes)", code="file_too_large", source=path)
             with open(path, "rb") as f:
                 data = f.read()
         except PatternError as exc:
@@ -96,8 +98,14 @@ class PatternNode(Node):
         msg.pattern_text = text
         msg.header.stamp = self.get_clock().now().to_msg()
         self.pub.publish(msg)
-        self.status.ok(f"topology {msg.generation}: {len(topo.loops)} loops, {len(topo.rows)} rows from {source}",
-                       source=source, generation=msg.generation)
+        self.status.ok(f"topology {msg.generation}: {len(topo.loops)} loops, {len(topo.rows)} rows from {source}"
+                       f" (machine {topo.profile}, {len(topo.warnings)} warnings)", source=source,
+                       generation=msg.generation)
+        report = node_options.warning_report(topo, msg.generation)   # one WARN after the OK, listing them
+        if report:
+            code, text, line, column = report
+            self.status.report(Status.WARN, code, text, source=source, line=line, column=column,
+                               generation=msg.generation)
 
 
 def _named_text(name: str) -> str:
