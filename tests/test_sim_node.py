@@ -81,7 +81,7 @@ def test_states_diagnostics_and_only_the_scene_effects(sim):
     assert np.isfinite(q).all() and np.isfinite(v).all()
     diag = sim.wait_for(lambda: sim.messages(SIM_DIAGNOSTICS), 10, "diagnostics")[-1]
     assert list(diag.effect_names) == ["gravity", "stretching", "bending", "damping", "bindings", "pins",
-                                       "linear_solve", "factorization"]
+                                       "assembly", "factorization", "solve", "line_search"]
     assert np.isfinite(diag.effect_energy).all() and np.isfinite(diag.kinetic_energy)
     assert all(t >= 0 for t in diag.effect_time) and diag.effect_time[1] > 0  # stretching was evaluated
     assert diag.constraint_residual < 1e-9 and diag.integrator == "implicit_euler"
@@ -150,6 +150,32 @@ def test_integrator_failure_keeps_last_good_state(tmp_path, child_env):
         for m in states:
             assert np.isfinite(np.frombuffer(m.yarns.points, np.float64)).all()
         assert _call(probe, Trigger, "/sim/reset", Trigger.Request()).success  # alive and serving
+    finally:
+        probe.close()
+        stop_node(node)
+
+
+def test_a_struggling_step_is_reported_while_the_node_keeps_publishing(tmp_path, child_env):
+    # A huge sudden load: steps are rejected and dt halves; the node says so on /knit/status and in the
+    # diagnostics' dt while it keeps ticking (bounded work per tick), then ends in a clear error.
+    scene = tmp_path / "struggle.yaml"
+    scene.write_text(SCENE.replace("dt: 0.01}", "dt: 0.01, max_newton: 1, max_rejections: 30, dt_min: 1.0e-12}")
+                     .replace("  - pins: {select: top_row}", "  - pins: {select: top_row}\n"
+                              "  - load: {select: bottom_row, force: [0.0, 0.0, 1.0e6]}"))
+    node = start_node("knit_sim.sim_node", "-p", f"scene:={scene}", env=child_env())
+    probe = Probe()
+    try:
+        probe.subscribe(SimDiagnostics, SIM_DIAGNOSTICS, STREAM)
+        probe.subscribe(Status, STATUS, LATCHED)
+        pub = probe.node.create_publisher(RestState, REST_STATE, LATCHED)
+        pub.publish(rest_msg())
+        warn = probe.wait_for(lambda: [s for s in probe.messages(STATUS) if s.code == "struggling"], 60,
+                              "a 'struggling' warning")[-1]
+        assert warn.level == Status.WARN and "rejected" in warn.message and "dt now" in warn.message
+        diag = probe.wait_for(lambda: [d for d in probe.messages(SIM_DIAGNOSTICS) if d.rejected_steps > 0], 30,
+                              "diagnostics that show the rejections")
+        assert diag[-1].dt < 0.01
+        probe.wait_for(lambda: _errors(probe, "integrator_failed"), 120, "the final, clear error")
     finally:
         probe.close()
         stop_node(node)

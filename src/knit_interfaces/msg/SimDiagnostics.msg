@@ -1,13 +1,14 @@
 # What the last output interval of the DMS sim cost and how healthy it is.
 std_msgs/Header header      # stamp: simulation time
 float64 sim_time            # s
-float64 dt                  # last accepted step, s
+float64 dt                  # step size in use (halved after a rejected step, grows back), s
 string integrator           # integrator name
 uint64 steps                # accepted steps since (re)build
 uint64 rejected_steps       # rejected (retried smaller) steps since (re)build
 float64 constraint_residual # max |C(q)| over binding constraints, m
 float64 kinetic_energy      # J
-string[] effect_names       # effects the scene built, in evaluation order, then "linear_solve" and "factorization"
+string[] effect_names       # effects the scene built, in evaluation order, then the solver phases "assembly",
+                            # "factorization", "solve", "line_search"
 float64[] effect_energy     # potential energy per effect, J (0 for non-conservative effects)
 float64[] effect_time       # wall time per step spent in each effect, s
 float64 step_wall_time      # mean wall time per accepted step, s

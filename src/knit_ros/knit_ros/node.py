@@ -39,6 +39,9 @@ class StatusReporter:
     def ok(self, message: str, **kw):
         return self.report(Status.OK, "ok", message, **kw)
 
+    def warn(self, code: str, message: str, **kw):
+        return self.report(Status.WARN, code, message, **kw)
+
     def error(self, code: str, message: str, **kw):
         return self.report(Status.ERROR, code, message, **kw)
 

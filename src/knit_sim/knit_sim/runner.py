@@ -191,7 +191,8 @@ class SimRunner:
         self.rest: RestInput | None = None
         self.paused = False
         self.failed: str = ""
-        self._debt = 0.0          # sim time owed by advance_paced, less than one step (s)
+        self._debt = 0.0          # sim time owed by advance_paced (s)
+        self.lag = 0.0            # sim time dropped because the sim could not keep up (s)
         self._gg = None           # (model, splu of G G^T) for reaction forces
         self._window = {"sim": 0.0, "wall": 0.0, "steps": 0, "timers": {}}
 
@@ -261,18 +262,19 @@ class SimRunner:
         return self.ready and self.scene.duration > 0 and self.sim.state.t >= self.scene.duration - 1e-12
 
     # -- stepping ------------------------------------------------------------------------------------------------
-    def advance(self, sim_seconds: float) -> State:
-        """Advance by sim_seconds (clipped at the scene's duration). SimulationError leaves the last good state
-        in place and marks the runner failed (paused) until reset or a new rest state."""
+    def advance(self, sim_seconds: float, budget: float | None = None) -> State:
+        """Advance by sim_seconds (clipped at the scene's duration), or until `budget` wall seconds are spent.
+        SimulationError leaves the last good state in place and marks the runner failed (paused) until reset or a
+        new rest state."""
         if not self.ready or self.failed:
             return self.sim.state if self.ready else None
         if self.scene.duration > 0:
             sim_seconds = min(sim_seconds, self.scene.duration - self.sim.state.t)
         if sim_seconds <= 0:
             return self.sim.state
-        t0, steps0 = time.perf_counter(), self.sim.steps
+        t0, steps0, ts0 = time.perf_counter(), self.sim.steps, self.sim.state.t
         try:
-            self.sim.advance(sim_seconds)
+            self.sim.advance(sim_seconds, budget=budget)
         except SimulationError as exc:
             self.sim.state = exc.state if exc.state is not None else self.sim.state
             self.failed = str(exc)
@@ -281,19 +283,25 @@ class SimRunner:
             w = self._window
             w["wall"] += time.perf_counter() - t0
             w["steps"] += self.sim.steps - steps0
-        self._window["sim"] += sim_seconds
+            w["sim"] += self.sim.state.t - ts0
         return self.sim.state
 
-    def advance_paced(self, sim_seconds: float) -> State:
-        """Advance by whole nominal steps only, carrying the remainder to the next call: a constant step keeps
-        the implicit integrators' factorized Jacobian valid (a short last step would refactorize every call)."""
+    def advance_paced(self, sim_seconds: float, budget: float | None = None) -> State:
+        """Advance by whole nominal steps only, carrying the remainder to the next call (a constant step keeps the
+        factorized Jacobian valid), and by at most `budget` wall seconds: bounded work per call. A sim that cannot
+        keep up owes at most one second of simulated time; the rest is dropped and counted in `lag` (s)."""
         if not self.ready or self.failed:
             return self.sim.state if self.ready else None
         self._debt += sim_seconds
         n = int(self._debt / self.sim.dt + 1e-9)
         if n:
-            self._debt -= n * self.sim.dt
-            self.advance(n * self.sim.dt)
+            t0 = self.sim.state.t
+            self.advance(n * self.sim.dt, budget)
+            self._debt -= self.sim.state.t - t0
+            cap = max(1.0 * max(self.real_time_factor, 0.0), self.sim.dt)
+            if self._debt > cap:
+                self.lag += self._debt - cap
+                self._debt = cap
         return self.sim.state
 
     def step_n(self, n: int) -> State:

@@ -25,6 +25,8 @@ class SimNode(Node):
         self.declare_parameter("real_time_factor", -1.0)  # overrides the scene's when >= 0 (0 = as fast as possible)
         self.status = StatusReporter(self)
         self._last_rest = None  # message fields of the last good rest state (rebuilt on a scene change)
+        self._warned = 0.0      # monotonic time of the last "struggling" warning
+        self._warned_at = 0     # rejected steps counted at that warning
         self.scene = load_scene(None)  # the embedded default until the `scene` parameter names a good one
         self.runner = SimRunner(self.scene)
         self.period = 1.0 / self.scene.output_rate  # s; _set_scene updates it for a good scene
@@ -78,7 +80,7 @@ class SimNode(Node):
             t0 = time.perf_counter()
             fields = arrays(msg)
             carried = self.runner.load_rest(fields)
-            self._last_rest = fields
+            self._last_rest, self._warned_at = fields, 0
         except (KnitSimError, SceneError, ValueError) as exc:
             self.status.error(getattr(exc, "code", "bad_rest_state"),
                               f"rest state {msg.generation} refused: {exc}", source=REST_STATE,
@@ -95,17 +97,21 @@ class SimNode(Node):
         r = self.runner
         if not r.ready or r.paused or r.failed or r.done:
             return
+        # bounded work per tick: about one output period of stepping, then publish what there is
         try:
             if r.real_time_factor > 0:
-                r.advance_paced(r.real_time_factor * self.period)
-            else:  # as fast as possible: keep stepping for one output period of wall time
-                t_end = time.perf_counter() + self.period
-                while time.perf_counter() < t_end and not r.done:
-                    r.advance(r.sim.dt)
+                r.advance_paced(r.real_time_factor * self.period, budget=self.period)
+            else:  # as fast as possible
+                r.advance(1e9, budget=self.period)
         except KnitSimError as exc:
             self.status.error("integrator_failed", f"{exc}; last good state kept, paused until reset or a new "
                               f"rest state", generation=r.rest.generation)
         self._publish()
+        now = time.monotonic()
+        if r.sim.rejections > self._warned_at and now - self._warned > 1.0:   # within a second, not every tick
+            self._warned, self._warned_at = now, r.sim.rejections
+            self.status.warn("struggling", f"step rejected ({r.sim.rejections} so far), dt now {r.sim.h:.3g} s: "
+                             f"{r.sim.last_rejection}", generation=r.rest.generation)
         if r.done:
             self.status.ok(f"scene duration {self.scene.duration:g} s reached", generation=r.rest.generation)
 
