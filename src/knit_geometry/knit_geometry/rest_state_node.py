@@ -11,8 +11,8 @@ from visualization_msgs.msg import Marker, MarkerArray
 from knit_interfaces.msg import RestState as RestStateMsg
 from knit_interfaces.msg import Topology as TopologyMsg
 from knit_ros.msgconv import arrays, fill
-from knit_ros.node import StatusReporter, run
-from knit_ros.qos import LATCHED, MARKERS, REST_STATE, TOPOLOGY
+from knit_ros.node import PublisherWatch, StatusReporter, run
+from knit_ros.qos import LATCHED, MARKERS, REST_STATE, TOPOLOGY, leased
 from knit_sim.spline import catmull_rom
 from knit_topology import convert
 
@@ -33,9 +33,11 @@ class RestStateNode(Node):
                 self.declare_parameter(f.name, value)
                 self._param_names.append(f.name)
         self.status = StatusReporter(self)
-        self.pub = self.create_publisher(RestStateMsg, REST_STATE, LATCHED)
-        self.markers = self.create_publisher(MarkerArray, MARKERS, LATCHED)
+        self.pub = self.create_publisher(RestStateMsg, REST_STATE, leased(LATCHED))
+        self.markers = self.create_publisher(MarkerArray, MARKERS, leased(LATCHED))
         self.generation = 0
+        # The pattern node may run on another host (the machine side): say so when it goes silent.
+        self.watch = PublisherWatch(self, self.status, TopologyMsg, TOPOLOGY, lambda: self.generation)
         self.create_subscription(TopologyMsg, TOPOLOGY, self._on_topology, LATCHED)
 
     def _params(self) -> GeometryParams:

@@ -4,11 +4,12 @@ from __future__ import annotations
 import sys
 
 import rclpy
+from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.executors import ExternalShutdownException
 
 from knit_interfaces.msg import Status
 
-from .qos import LATCHED, STATUS
+from .qos import LATCHED, STATUS, WATCH, WATCH_LEASE, leased
 
 
 class StatusReporter:
@@ -16,7 +17,7 @@ class StatusReporter:
 
     def __init__(self, node):
         self._node = node
-        self._pub = node.create_publisher(Status, STATUS, LATCHED)
+        self._pub = node.create_publisher(Status, STATUS, leased(LATCHED))
         self.last: Status | None = None
 
     def report(self, level: int, code: str, message: str, *, source: str = "", line: int = 0, column: int = 0,
@@ -41,6 +42,51 @@ class StatusReporter:
 
     def error(self, code: str, message: str, **kw):
         return self.report(Status.ERROR, code, message, **kw)
+
+
+class PublisherWatch:
+    """Reports on /knit/status when a topic's publishers stop being alive (their host is down or the link to it
+    is cut: no data and no liveliness heartbeat for WATCH_LEASE s) and when they are back.
+
+        PublisherWatch(node, status, TopologyMsg, TOPOLOGY)
+
+    It has a side subscription of its own (raw, best effort, depth 1, data dropped) that requests the lease, so the
+    node's data subscription keeps matching every publisher. Only publishers that offer a lease of at most
+    WATCH_LEASE (knit_ros.qos.leased) are watched.
+    """
+
+    def __init__(self, node, status: StatusReporter, msg_type, topic: str, generation=lambda: 0):
+        self._node, self._status, self._topic, self._generation = node, status, topic, generation
+        self.lost = 0        # publishers of the topic currently not alive
+        self._names = set()  # publishing nodes seen alive: named when they are lost
+        self.subscription = node.create_subscription(
+            msg_type, topic, lambda _data: None, WATCH, raw=True,
+            event_callbacks=SubscriptionEventCallbacks(liveliness=self._on_liveliness))
+
+    def _publishers(self) -> set:
+        try:
+            infos = self._node.get_publishers_info_by_topic(self._topic)
+        except Exception:  # noqa: BLE001 - graph query during shutdown
+            return set()
+        return {(i.node_namespace.rstrip("/") + "/" + i.node_name) for i in infos}
+
+    def _on_liveliness(self, info):
+        if info.alive_count_change > 0:
+            self._names |= self._publishers()
+        if info.not_alive_count_change > 0:
+            self.lost = info.not_alive_count
+            names = ", ".join(sorted(self._names)) or "unknown node"
+            self._status.report(Status.WARN, "publisher_lost",
+                                f"{self._topic}: {info.not_alive_count} publisher(s) not alive for "
+                                f"{WATCH_LEASE:g} s (publishing node(s) seen: {names}); their host is down "
+                                f"or the network link to it is cut; keeping the last good input",
+                                source=self._topic, generation=self._generation())
+        elif info.alive_count_change > 0 and self.lost:
+            self.lost = info.not_alive_count
+            self._status.report(Status.OK, "publisher_back",
+                                f"{self._topic}: publisher(s) alive again ({', '.join(sorted(self._names))}); "
+                                f"{info.alive_count} alive, {info.not_alive_count} not alive",
+                                source=self._topic, generation=self._generation())
 
 
 def run(node_class, argv=None):

@@ -10,7 +10,7 @@ from knit_interfaces.msg import Topology as TopologyMsg
 from knit_interfaces.srv import LoadPattern
 from knit_ros.msgconv import fill
 from knit_ros.node import StatusReporter, run
-from knit_ros.qos import LATCHED, PATTERN_TEXT, TOPOLOGY
+from knit_ros.qos import LATCHED, PATTERN_TEXT, TOPOLOGY, leased
 
 from . import convert, load_named, parse
 from .errors import PatternError
@@ -26,7 +26,7 @@ class PatternNode(Node):
         self.declare_parameter("tying", "jersey20")   # named tying used when no file is given
         self.declare_parameter("poll_period", 0.02)   # s; file changes are seen within this period
         self.status = StatusReporter(self)
-        self.pub = self.create_publisher(TopologyMsg, TOPOLOGY, LATCHED)
+        self.pub = self.create_publisher(TopologyMsg, TOPOLOGY, leased(LATCHED))
         self.source = PatternSource(lambda raw, fmt, src: parse(raw, format=fmt, source=src))
         self.create_subscription(String, PATTERN_TEXT, self._on_text, 10)
         self.create_service(LoadPattern, "~/load_pattern", self._on_service)
