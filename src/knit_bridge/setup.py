@@ -21,6 +21,7 @@ setup(
         'console_scripts': [
             'rerun_node = knit_bridge.rerun_node:main',
             'recorder_node = knit_bridge.recorder_node:main',
+            'thin_node = knit_bridge.thin_node:main',
             'player_node = knit_bridge.replay:main',
             'bag2rrd = knit_bridge.bag2rrd:main',
             'bag_recover = knit_bridge.bag_recover:main',

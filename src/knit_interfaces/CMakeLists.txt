@@ -12,6 +12,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/Bindings.msg"
   "msg/RestState.msg"
   "msg/YarnState.msg"
+  "msg/YarnStateThin.msg"
   "msg/SimDiagnostics.msg"
   "srv/StepN.srv"
   "srv/SetPacing.srv"

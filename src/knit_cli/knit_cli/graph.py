@@ -39,6 +39,11 @@ DEFAULT_GRAPH: List[GraphNode] = [
     GraphNode('recorder', module='knit_bridge.recorder_node'),
 ]
 
+# Nodes that only start when named with --only (deployment helpers, e.g. for a graph split over hosts).
+OPTIONAL_NODES: List[GraphNode] = [
+    GraphNode('thin', module='knit_bridge.thin_node'),  # /knit/yarn_state_thin for viewers on slow links
+]
+
 
 class GraphError(ValueError):
     """A graph or parameter file the user gave is not usable; the message says why."""

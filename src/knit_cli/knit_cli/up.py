@@ -14,8 +14,9 @@ with [node]. Ctrl-C or SIGTERM shuts the graph down: SIGINT, then SIGTERM, then 
 that is still running after the timeouts. If a node dies on its own, knit up names it, stops the
 others and exits with status 1. Children never outlive knit up, even if it is SIGKILLed.
 
-Default graph: pattern, rest_state, sim, rerun, recorder. A node whose module is not installed
-stops knit up before anything starts; use --only to run the rest.
+Default graph: pattern, rest_state, sim, rerun, recorder. Started only when named in --only: thin
+(float32, decimated /knit/yarn_state_thin for viewers on slow links). A node whose module is not
+installed stops knit up before anything starts; use --only to run the rest.
 """
 
 EPILOG = """\
@@ -39,8 +40,10 @@ graph files (--graph, to run another set of nodes):
   script paths are relative to the graph file; oneshot nodes may exit 0 without stopping the graph.
 
 environment:
-  ROS_AUTOMATIC_DISCOVERY_RANGE defaults to LOCALHOST (set it to SUBNET to talk to other hosts);
-  ROS_DOMAIN_ID is passed through unchanged.
+  ROS_AUTOMATIC_DISCOVERY_RANGE defaults to LOCALHOST (set it to SUBNET to talk to other hosts,
+  or set ROS_STATIC_PEERS to their addresses); ROS_DOMAIN_ID is passed through unchanged.
+  Split over hosts: e.g. `knit up --only pattern` on the machine side and
+  `knit up --only rest_state,sim,recorder` on the workstation (README "Across hosts").
 
 exit status: 0 after a requested shutdown or --duration; 1 if a node died or could not start;
   2 for bad arguments, files or unavailable node modules.
@@ -68,6 +71,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     try:
         nodes = graph.load_graph_file(args.graph) if args.graph else list(graph.DEFAULT_GRAPH)
+        if not args.graph and args.only is not None:
+            nodes += graph.OPTIONAL_NODES
         nodes = graph.select(nodes, None if args.only is None else args.only.split(','))
         params_files = [os.path.abspath(f) for f in args.params_file]
         for f in params_files:
