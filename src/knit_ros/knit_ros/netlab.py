@@ -136,18 +136,29 @@ class Lab:
         the interfaces once, at start."""
         wait_until(lambda: all(self.operstate(h) == "UP" for h in self.hosts), timeout, "the lab link to be up")
 
-    def shape(self, host: str, rate_mbit: float | None = None):
-        """Limit the host's egress on the link to rate_mbit (token bucket); None removes the limit."""
+    def shape(self, host: str, rate_mbit: float | None = None, loss: float = 0.0):
+        """Shape the host's egress on the link: a token-bucket rate limit of rate_mbit (tc tbf) and a random
+        loss of the fraction `loss` of its frames (nftables, netdev egress hook); None / 0 removes them."""
         ns, dev = self.ns[host], self.dev[host]
         subprocess.run(["ip", "netns", "exec", ns, "tc", "qdisc", "del", "dev", dev, "root"], capture_output=True)
-        if rate_mbit is None:
-            return
-        burst = max(int(rate_mbit * 1e6 / 8 / 100), 16000)  # 10 ms worth of bytes
-        r = subprocess.run(["ip", "netns", "exec", ns, "tc", "qdisc", "add", "dev", dev, "root", "tbf",
-                            "rate", f"{rate_mbit}mbit", "burst", str(burst), "latency", "200ms"],
-                           capture_output=True, text=True)
-        if r.returncode:
-            raise RuntimeError(f"tc tbf on {host}: {r.stderr.strip()}")
+        subprocess.run(["ip", "netns", "exec", ns, "nft", "delete", "table", "netdev", "knitlab"],
+                       capture_output=True)
+        if rate_mbit:
+            burst = max(int(rate_mbit * 1e6 / 8 / 100), 16000)  # 10 ms worth of bytes
+            r = subprocess.run(["ip", "netns", "exec", ns, "tc", "qdisc", "add", "dev", dev, "root", "tbf",
+                                "rate", f"{rate_mbit}mbit", "burst", str(burst), "latency", "200ms"],
+                               capture_output=True, text=True)
+            if r.returncode:
+                raise RuntimeError(f"tc tbf on {host}: {r.stderr.strip()}")
+        if loss:
+            if shutil.which("nft") is None:
+                raise RuntimeError("random loss needs nft (Debian package nftables; tools/bootstrap.sh installs it)")
+            rules = (f"table netdev knitlab {{\n chain egress {{\n type filter hook egress device \"{dev}\" "
+                     f"priority 0;\n numgen random mod 100000 < {int(round(loss * 1e5))} drop\n }}\n}}\n")
+            r = subprocess.run(["ip", "netns", "exec", ns, "nft", "-f", "-"], input=rules,
+                               capture_output=True, text=True)
+            if r.returncode:
+                raise RuntimeError(f"nft loss on {host}: {r.stderr.strip()}")
 
     @staticmethod
     def netem_available() -> str | None:

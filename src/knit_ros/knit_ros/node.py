@@ -68,11 +68,13 @@ class PublisherWatch:
             infos = self._node.get_publishers_info_by_topic(self._topic)
         except Exception:  # noqa: BLE001 - graph query during shutdown
             return set()
-        return {(i.node_namespace.rstrip("/") + "/" + i.node_name) for i in infos}
+        # A node's name reaches the graph a little after its endpoints do: skip the placeholder until then.
+        return {(i.node_namespace.rstrip("/") + "/" + i.node_name) for i in infos
+                if "_UNKNOWN_" not in i.node_name}
 
     def _on_liveliness(self, info):
-        if info.alive_count_change > 0:
-            self._names |= self._publishers()
+        # The graph keeps a silent publisher until its participant's lease (20 s) ends: ask it now too.
+        self._names |= self._publishers()
         if info.not_alive_count_change > 0:
             self.lost = info.not_alive_count
             names = ", ".join(sorted(self._names)) or "unknown node"
