@@ -3,8 +3,10 @@
     sudo tools/run.sh python bench/bench_across_hosts.py [--duration 6] [--points 3260]
 
 A publisher on host A sends yarn states of the default scene's size (3260 control points: 157 kB each) at the sim's
-output rate (20 Hz) as the sim node does (reliable, depth 10), and the thin stream of the thin relay node
-(float32 positions, best effort, depth 1, 5 Hz); a subscriber on host B measures what arrives. Links: the same host
+output rate (20 Hz) as the sim node does (reliable, depth 10; also with Fast DDS's asynchronous publication mode,
+and best effort), and the thin stream of the thin relay node (float32 positions, 39 kB, depth 1, 5 Hz; best
+effort as the node publishes it, and reliable); a subscriber on host B measures what arrives. "sent" below the
+offered count means publish() blocked: Fast DDS publishes synchronously by default, in the publisher's thread. Links: the same host
 (loopback, the baseline), a plain veth, and veth links shaped on A's egress with a token bucket (tc tbf) and
 random frame loss (nftables). Latency = receive wall time - the sample's stamp (one clock: one machine).
 `tc netem` delay is used when the kernel has it; this one may not (the script says so).
@@ -21,10 +23,12 @@ import time
 
 import numpy as np
 
-STREAMS = {  # name: (message, rate Hz, QoS name)
-    "full reliable": ("YarnState", 20.0, "STREAM"),
-    "full best-effort": ("YarnState", 20.0, "BEST_EFFORT"),
-    "thin": ("YarnStateThin", 5.0, "THIN"),
+STREAMS = {  # name: (message, rate Hz, QoS name, publication mode)
+    "full reliable": ("YarnState", 20.0, "STREAM", "SYNCHRONOUS"),
+    "full reliable async": ("YarnState", 20.0, "STREAM", "ASYNCHRONOUS"),
+    "full best-effort": ("YarnState", 20.0, "BEST_EFFORT", "SYNCHRONOUS"),
+    "thin": ("YarnStateThin", 5.0, "THIN", "SYNCHRONOUS"),
+    "thin reliable": ("YarnStateThin", 5.0, "THIN_RELIABLE", "SYNCHRONOUS"),
 }
 LINKS = [  # name, hosts (pub, sub), tbf rate Mbit/s, loss fraction
     ("same host (loopback)", ("a", "a"), None, 0.0),
@@ -44,6 +48,8 @@ def _qos(name):
         q = QoSProfile(depth=10)
         q.reliability = ReliabilityPolicy.BEST_EFFORT
         return q
+    if name == "THIN_RELIABLE":
+        return QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE)
     return getattr(qos, name)
 
 
@@ -61,7 +67,7 @@ def _message(kind, points):
 
 def role_pub(args):
     import rclpy
-    kind, rate, qos = STREAMS[args.stream]
+    kind, rate, qos, _ = STREAMS[args.stream]
     rclpy.init()
     node = rclpy.create_node("bench_pub")
     msg = _message(kind, args.points)
@@ -90,7 +96,7 @@ def role_sub(args):
     from rclpy.serialization import deserialize_message
 
     from knit_interfaces import msg as msgs
-    kind, _, qos = STREAMS[args.stream]
+    kind, _, qos, _ = STREAMS[args.stream]
     cls = getattr(msgs, kind)
     rclpy.init()
     node = rclpy.create_node("bench_sub")
@@ -125,7 +131,8 @@ def run_case(lab, hosts, stream, args):
     me = [sys.executable, os.path.abspath(__file__), "--stream", stream, "--duration", str(args.duration),
           "--points", str(args.points), "--role"]
     sub = lab.popen(hosts[1], me + ["sub"], env=env, stdout=subprocess.PIPE, text=True)
-    pub = lab.popen(hosts[0], me + ["pub"], env=env, stdout=subprocess.PIPE, text=True)
+    pub = lab.popen(hosts[0], me + ["pub"], env=dict(env, RMW_FASTRTPS_PUBLICATION_MODE=STREAMS[stream][3]),
+                    stdout=subprocess.PIPE, text=True)
     out_pub = pub.communicate(timeout=args.duration + 60)[0]
     out_sub = sub.communicate(timeout=60)[0]
     res = json.loads(out_sub.strip().splitlines()[-1])
@@ -140,6 +147,7 @@ def main():
     ap.add_argument("--duration", type=float, default=6.0, help="seconds of publishing per case (default 6)")
     ap.add_argument("--points", type=int, default=3260, help="control points per yarn state (default scene: 3260)")
     ap.add_argument("--links", default="", help="comma-separated substrings of link names to run (default all)")
+    ap.add_argument("--streams", default="", help="comma-separated stream names to run (default all)")
     args = ap.parse_args()
     if args.role == "pub":
         return role_pub(args)
@@ -162,6 +170,8 @@ def main():
                 continue
             lab.shape("a", rate, loss)
             for stream in STREAMS:
+                if args.streams and stream not in args.streams.split(","):
+                    continue
                 r = run_case(lab, hosts, stream, args)
                 rows.append((link, stream, r))
                 print(_row(link, stream, r, rows), flush=True)
@@ -177,7 +187,7 @@ def _row(link, stream, r, rows):
         ratio = f" ({r['lat_median'] / base[0][2]['lat_median']:.1f}x same host)"
     lat = (f"latency median {1e3 * r['lat_median']:.1f} ms{ratio}, p95 {1e3 * r['lat_p95']:.1f} ms, "
            f"max {1e3 * r['lat_max']:.0f} ms") if r["received"] else "nothing arrived"
-    return (f"{link:24s} {stream:17s} delivered {r['received']:4d}/{r['sent']:4d} "
+    return (f"{link:24s} {stream:19s} delivered {r['received']:4d}/{r['sent']:4d} "
             f"({100 * r['received'] / max(r['sent'], 1):5.1f} %), {mb:6.2f} MB/s; {lat}")
 
 

@@ -2,8 +2,9 @@
 
 Host A is the machine side (`knit up --only pattern`), host B the twin workstation
 (`knit up --only rest_state,sim,recorder`). With the default discovery range (LOCALHOST) not one DDS packet
-crosses the link; with ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET topology flows A -> B and yarn states B -> A, a cut link
-is reported on /knit/status naming the lost node, and the graph carries on when the link is back.
+crosses the link; with ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET, through firewalls open only on the documented DDS ports, topology flows
+A -> B and yarn states B -> A, a cut link is reported on /knit/status naming the lost node, and the graph carries on
+when the link is back.
 
 Needs root to create namespaces (CI runs as root); skipped elsewhere, with the reason.
 """
@@ -164,6 +165,9 @@ def test_default_settings_keep_every_packet_on_its_host(lab, scene, child_env):
 
 def test_graph_across_two_hosts_survives_a_cut_link(lab, scene, child_env):
     env = child_env(ROS_AUTOMATIC_DISCOVERY_RANGE="SUBNET")
+    # Each host's firewall lets in only the UDP ports README "Across hosts" tells users to open.
+    for host in lab.hosts:
+        lab.firewall(host, netlab.dds_ports(int(env["ROS_DOMAIN_ID"])))
     cap = capture(lab, "a")
     procs = start_graph(lab, scene, env)
     a, b, probe_a, probe_b = procs["a"], procs["b"], procs["probe_a"], procs["probe_b"]

@@ -160,6 +160,25 @@ class Lab:
             if r.returncode:
                 raise RuntimeError(f"nft loss on {host}: {r.stderr.strip()}")
 
+    def firewall(self, host: str, udp_ports):
+        """Drop every UDP datagram arriving on the host's link except to the given ports (nftables)."""
+        if shutil.which("nft") is None:
+            raise RuntimeError("the firewall needs nft (Debian package nftables; tools/bootstrap.sh installs it)")
+        ports = ", ".join(str(p) for p in sorted(set(udp_ports)))
+        rules = (f"table inet knitfw {{\n chain input {{\n type filter hook input priority 0;\n"
+                 f" iifname \"{self.dev[host]}\" udp dport {{ {ports} }} accept\n"
+                 f" iifname \"{self.dev[host]}\" meta l4proto udp counter drop\n }}\n}}\n")
+        r = subprocess.run(["ip", "netns", "exec", self.ns[host], "nft", "-f", "-"], input=rules,
+                           capture_output=True, text=True)
+        if r.returncode:
+            raise RuntimeError(f"nft firewall on {host}: {r.stderr.strip()}")
+
+    def firewall_drops(self, host: str) -> int:
+        """Datagrams the firewall dropped so far."""
+        out = subprocess.run(["ip", "netns", "exec", self.ns[host], "nft", "list", "table", "inet", "knitfw"],
+                             capture_output=True, text=True).stdout
+        return int(out.split("counter packets ", 1)[1].split()[0]) if "counter packets " in out else 0
+
     @staticmethod
     def netem_available() -> str | None:
         """None if `tc netem` (delay, loss) works in this kernel, else the reason."""
@@ -171,6 +190,14 @@ class Lab:
             return None if r.returncode == 0 else f"tc netem: {r.stderr.strip()} (kernel without sch_netem)"
         finally:
             _ip("netns", "del", probe, check=False)
+
+
+def dds_ports(domain_id: int, participants: int = 10) -> list[int]:
+    """UDP ports a host's DDS participants receive on (RTPS default port mapping, Fast DDS): discovery multicast
+    7400 + 250 d, then for participant i = 0, 1, ... discovery unicast 7410 + 250 d + 2 i and user data unicast
+    7411 + 250 d + 2 i. One participant per process (each knit node is one)."""
+    base = 7400 + 250 * int(domain_id)
+    return [base] + [base + 10 + 2 * i + k for i in range(participants) for k in (0, 1)]
 
 
 def wait_until(predicate, timeout: float, what: str, poll: float = 0.05):
