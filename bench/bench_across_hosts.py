@@ -6,7 +6,7 @@ A publisher on host A sends yarn states of the default scene's size (3260 contro
 output rate (20 Hz) as the sim node does (reliable, depth 10; also with Fast DDS's asynchronous publication mode,
 and best effort), and the thin stream of the thin relay node (float32 positions, 39 kB, depth 1, 5 Hz; best
 effort as the node publishes it, and reliable); a subscriber on host B measures what arrives. "sent" below the
-offered count means publish() blocked: Fast DDS publishes synchronously by default, in the publisher's thread. Links: the same host
+offered count (rate x duration) means publish() blocked: Fast DDS publishes synchronously by default, in the publisher's thread. Links: the same host
 (loopback, the baseline), a plain veth, and veth links shaped on A's egress with a token bucket (tc tbf) and
 random frame loss (nftables). Latency = receive wall time - the sample's stamp (one clock: one machine).
 `tc netem` delay is used when the kernel has it; this one may not (the script says so).
@@ -75,7 +75,7 @@ def role_pub(args):
     deadline = time.monotonic() + 30
     while pub.get_subscription_count() == 0 and time.monotonic() < deadline:
         rclpy.spin_once(node, timeout_sec=0.05)
-    time.sleep(1.0)  # let the match settle on both sides
+    time.sleep(3.0)  # let the match settle on both sides (the reader's side too: a lossy link repairs discovery)
     sent, period = 0, 1.0 / rate
     t0 = time.monotonic()
     while time.monotonic() - t0 < args.duration:
@@ -118,7 +118,8 @@ def role_sub(args):
             last, quiet = len(seen), time.monotonic()
     v = np.array(list(seen.values())) if seen else np.zeros((0, 3))
     span = v[:, 0].max() - v[:, 0].min() if len(v) > 1 else 0.0
-    print(json.dumps({"received": len(seen), "bytes": int(v[:, 2].sum()) if len(v) else 0, "span": span,
+    # Count from the first sample received: one sent before the reader had matched is a discovery artifact.
+    print(json.dumps({"received": len(seen), "first": min(seen) if seen else 0, "bytes": int(v[:, 2].sum()) if len(v) else 0, "span": span,
                       "lat_median": float(np.median(v[:, 1])) if len(v) else None,
                       "lat_p95": float(np.percentile(v[:, 1], 95)) if len(v) else None,
                       "lat_max": float(v[:, 1].max()) if len(v) else None}), flush=True)
@@ -187,8 +188,9 @@ def _row(link, stream, r, rows):
         ratio = f" ({r['lat_median'] / base[0][2]['lat_median']:.1f}x same host)"
     lat = (f"latency median {1e3 * r['lat_median']:.1f} ms{ratio}, p95 {1e3 * r['lat_p95']:.1f} ms, "
            f"max {1e3 * r['lat_max']:.0f} ms") if r["received"] else "nothing arrived"
-    return (f"{link:24s} {stream:19s} delivered {r['received']:4d}/{r['sent']:4d} "
-            f"({100 * r['received'] / max(r['sent'], 1):5.1f} %), {mb:6.2f} MB/s; {lat}")
+    offered = r["sent"] - r["first"]
+    return (f"{link:24s} {stream:19s} published {r['sent']:4d}, delivered {r['received']:4d}/{offered:4d} "
+            f"({100 * r['received'] / max(offered, 1):5.1f} %), {mb:6.2f} MB/s; {lat}")
 
 
 if __name__ == "__main__":

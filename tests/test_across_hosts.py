@@ -108,17 +108,18 @@ def scene(tmp_path):
 
 
 def start_graph(lab, scene, env, probes=True):
+    """knit up on both hosts (and a probe on each); env: host -> environment."""
     path, _, params = scene
     up = [sys.executable, "-m", "knit_cli", "up", str(path), "--params-file", str(params), "--only"]
     procs = {
-        "a": HostProcess(lab, "a", up + [",".join(HOST_A)], env),
-        "b": HostProcess(lab, "b", up + [HOST_B], env),
+        "a": HostProcess(lab, "a", up + [",".join(HOST_A)], env["a"]),
+        "b": HostProcess(lab, "b", up + [HOST_B], env["b"]),
     }
     if probes:
         probe = [sys.executable, str(netlab_fixture("host_probe.py"))]
-        procs["probe_a"] = HostProcess(lab, "a", probe + [YARN_STATE], env)
+        procs["probe_a"] = HostProcess(lab, "a", probe + [YARN_STATE], env["a"])
         procs["probe_b"] = HostProcess(lab, "b", probe + [STATUS] + sorted({t for ts in HOST_A.values() for t in ts}),
-                                       env)
+                                       env["b"])
     return procs
 
 
@@ -147,7 +148,7 @@ def stop_all(procs):
 def test_default_settings_keep_every_packet_on_its_host(lab, scene, child_env):
     """LOCALHOST (the default): both halves run, the pattern is published, and nothing crosses the link."""
     cap = capture(lab, "a")
-    procs = start_graph(lab, scene, child_env(), probes=False)
+    procs = start_graph(lab, scene, {"a": child_env(), "b": child_env()}, probes=False)
     try:
         procs["a"].wait(lambda: any("[pattern]" in ln and "topology" in ln for ln in procs["a"].lines),
                         "the pattern node to publish its topology")
@@ -163,11 +164,15 @@ def test_default_settings_keep_every_packet_on_its_host(lab, scene, child_env):
     assert not any("rest state 1" in ln for ln in procs["b"].lines), "host B built a rest state from host A's pattern"
 
 
-def test_graph_across_two_hosts_survives_a_cut_link(lab, scene, child_env):
-    env = child_env(ROS_AUTOMATIC_DISCOVERY_RANGE="SUBNET")
+@pytest.mark.parametrize("discovery", ["SUBNET", "STATIC_PEERS"])
+def test_graph_across_two_hosts_survives_a_cut_link(lab, scene, child_env, discovery):
+    if discovery == "SUBNET":  # multicast discovery on the link
+        env = {h: child_env(ROS_AUTOMATIC_DISCOVERY_RANGE="SUBNET") for h in lab.hosts}
+    else:  # no multicast: each host names the other; LOCALHOST keeps discovery off every other address
+        env = {"a": child_env(ROS_STATIC_PEERS=lab.addr["b"]), "b": child_env(ROS_STATIC_PEERS=lab.addr["a"])}
     # Each host's firewall lets in only the UDP ports README "Across hosts" tells users to open.
     for host in lab.hosts:
-        lab.firewall(host, netlab.dds_ports(int(env["ROS_DOMAIN_ID"])))
+        lab.firewall(host, netlab.dds_ports(int(env["a"]["ROS_DOMAIN_ID"])))
     cap = capture(lab, "a")
     procs = start_graph(lab, scene, env)
     a, b, probe_a, probe_b = procs["a"], procs["b"], procs["probe_a"], procs["probe_b"]
