@@ -4,8 +4,8 @@
 
 A publisher on host A sends yarn states of the default scene's size (3260 control points: 157 kB each) at the sim's
 output rate (20 Hz) as the sim node does (reliable, depth 10; also with Fast DDS's asynchronous publication mode,
-and best effort), and the thin stream of the thin relay node (float32 positions, 39 kB, depth 1, 5 Hz; best
-effort as the node publishes it, and reliable); a subscriber on host B measures what arrives. "sent" below the
+and best effort), and the thin stream of the thin relay node (float32 positions, 39 kB, depth 1, 5 Hz; reliable as
+the node publishes it, and best effort); a subscriber on host B measures what arrives. "sent" below the
 offered count (rate x duration) means publish() blocked: Fast DDS publishes synchronously by default, in the publisher's thread. Links: the same host
 (loopback, the baseline), a plain veth, and veth links shaped on A's egress with a token bucket (tc tbf) and
 random frame loss (nftables). Latency = receive wall time - the sample's stamp (one clock: one machine).
@@ -27,8 +27,8 @@ STREAMS = {  # name: (message, rate Hz, QoS name, publication mode)
     "full reliable": ("YarnState", 20.0, "STREAM", "SYNCHRONOUS"),
     "full reliable async": ("YarnState", 20.0, "STREAM", "ASYNCHRONOUS"),
     "full best-effort": ("YarnState", 20.0, "BEST_EFFORT", "SYNCHRONOUS"),
-    "thin": ("YarnStateThin", 5.0, "THIN", "SYNCHRONOUS"),
-    "thin reliable": ("YarnStateThin", 5.0, "THIN_RELIABLE", "SYNCHRONOUS"),
+    "thin best-effort": ("YarnStateThin", 5.0, "THIN_BEST_EFFORT", "SYNCHRONOUS"),
+    "thin reliable": ("YarnStateThin", 5.0, "THIN", "SYNCHRONOUS"),  # as the thin node publishes it
 }
 LINKS = [  # name, hosts (pub, sub), tbf rate Mbit/s, loss fraction
     ("same host (loopback)", ("a", "a"), None, 0.0),
@@ -48,8 +48,8 @@ def _qos(name):
         q = QoSProfile(depth=10)
         q.reliability = ReliabilityPolicy.BEST_EFFORT
         return q
-    if name == "THIN_RELIABLE":
-        return QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE)
+    if name == "THIN_BEST_EFFORT":
+        return QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT)
     return getattr(qos, name)
 
 
@@ -129,6 +129,8 @@ def role_sub(args):
 
 def run_case(lab, hosts, stream, args):
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="SUBNET", ROS_DOMAIN_ID="0", PYTHONUNBUFFERED="1")
+    if args.profile:
+        env["FASTRTPS_DEFAULT_PROFILES_FILE"] = os.path.abspath(args.profile)
     me = [sys.executable, os.path.abspath(__file__), "--stream", stream, "--duration", str(args.duration),
           "--points", str(args.points), "--role"]
     sub = lab.popen(hosts[1], me + ["sub"], env=env, stdout=subprocess.PIPE, text=True)
@@ -141,6 +143,16 @@ def run_case(lab, hosts, stream, args):
     return res
 
 
+_SNMP = ("l = [x.split() for x in open('/proc/net/snmp') if x.startswith('Ip:')]; "
+         "d = dict(zip(l[0][1:], map(int, l[1][1:]))); print(d['ReasmOKs'], d['ReasmFails'])")
+
+
+def reassembly(lab, host):
+    """(datagrams reassembled, reassembly failures) so far in the host's kernel: IP fragments of big samples."""
+    out = lab.run(host, [sys.executable, "-c", _SNMP], capture_output=True, text=True).stdout.split()
+    return int(out[0]), int(out[1])
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--role", choices=["pub", "sub"], help=argparse.SUPPRESS)
@@ -149,6 +161,8 @@ def main():
     ap.add_argument("--points", type=int, default=3260, help="control points per yarn state (default scene: 3260)")
     ap.add_argument("--links", default="", help="comma-separated substrings of link names to run (default all)")
     ap.add_argument("--streams", default="", help="comma-separated stream names to run (default all)")
+    ap.add_argument("--profile", default="", help="Fast DDS XML profile for both sides (FASTRTPS_DEFAULT_PROFILES_FILE), "
+                    "e.g. docs/fastdds-no-ip-fragments.xml")
     args = ap.parse_args()
     if args.role == "pub":
         return role_pub(args)
@@ -161,7 +175,8 @@ def main():
         print(f"bench_across_hosts: {why}", file=sys.stderr)
         return 2
     netem = netlab.Lab.netem_available()
-    print(f"yarn states of {args.points} control points, {args.duration:g} s per case; "
+    print(f"yarn states of {args.points} control points, {args.duration:g} s per case, "
+          f"Fast DDS profile {args.profile or 'default'}; "
           f"{'tc netem available' if netem is None else netem}: no added delay")
     wanted = [w for w in args.links.split(",") if w]
     rows = []
@@ -170,12 +185,16 @@ def main():
             if wanted and not any(w in link for w in wanted):
                 continue
             lab.shape("a", rate, loss)
+            ok0, fail0 = reassembly(lab, hosts[1])
             for stream in STREAMS:
                 if args.streams and stream not in args.streams.split(","):
                     continue
                 r = run_case(lab, hosts, stream, args)
                 rows.append((link, stream, r))
                 print(_row(link, stream, r, rows), flush=True)
+            ok1, fail1 = reassembly(lab, hosts[1])
+            print(f"{'':24s} IP reassembly on the receiving host over these cases: {ok1 - ok0} datagrams "
+                  f"reassembled, {fail1 - fail0} failures", flush=True)
             lab.shape("a", None)
     return 0
 

@@ -15,6 +15,7 @@ import subprocess
 import sys
 import threading
 import time
+from pathlib import Path
 
 import pytest
 
@@ -43,6 +44,7 @@ effects:
 integrator: {{name: implicit_euler, dt: 0.01}}
 run: {{duration: 0, output_rate: 20.0, real_time_factor: 1.0}}
 """
+PROFILE = str(Path(__file__).resolve().parent.parent / "docs" / "fastdds-no-ip-fragments.xml")
 WAIT = 30.0  # s, upper bound for anything to show up; never waited for when things work
 
 pytestmark = pytest.mark.skipif(netlab.unavailable() is not None, reason=str(netlab.unavailable()))
@@ -124,7 +126,6 @@ def start_graph(lab, scene, env, probes=True):
 
 
 def netlab_fixture(name):
-    from pathlib import Path
     return Path(__file__).resolve().parent / "fixtures" / name
 
 
@@ -166,8 +167,9 @@ def test_default_settings_keep_every_packet_on_its_host(lab, scene, child_env):
 
 @pytest.mark.parametrize("discovery", ["SUBNET", "STATIC_PEERS"])
 def test_graph_across_two_hosts_survives_a_cut_link(lab, scene, child_env, discovery):
-    if discovery == "SUBNET":  # multicast discovery on the link
-        env = {h: child_env(ROS_AUTOMATIC_DISCOVERY_RANGE="SUBNET") for h in lab.hosts}
+    if discovery == "SUBNET":  # multicast discovery on the link, with the README's profile for lossy links
+        env = {h: child_env(ROS_AUTOMATIC_DISCOVERY_RANGE="SUBNET", FASTRTPS_DEFAULT_PROFILES_FILE=PROFILE)
+               for h in lab.hosts}
     else:  # no multicast: each host names the other; LOCALHOST keeps discovery off every other address
         env = {"a": child_env(ROS_STATIC_PEERS=lab.addr["b"]), "b": child_env(ROS_STATIC_PEERS=lab.addr["a"])}
     # Each host's firewall lets in only the UDP ports README "Across hosts" tells users to open.

@@ -27,7 +27,7 @@ def test_relays_float32_positions_and_refuses_bad_shapes(child_env):
         probe.wait_for(lambda: pub.get_subscription_count() > 0, 30, "the thin node subscribing")
 
         def relayed(sim_time):
-            """Publish until relayed: the thin output is best effort, so one sent before matching is gone."""
+            """Publish until relayed: a state sent before the thin node matched the probe is not kept for it."""
             pub.publish(_state(sim_time))
             time.sleep(0.05)
             return [m for m in probe.messages(YARN_STATE_THIN) if m.sim_time == sim_time]

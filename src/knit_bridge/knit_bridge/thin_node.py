@@ -1,4 +1,4 @@
-"""Thin relay node: /knit/yarn_state -> /knit/yarn_state_thin (float32 positions, at most `rate` Hz, best effort).
+"""Thin relay node: /knit/yarn_state -> /knit/yarn_state_thin (float32 positions, at most `rate` Hz, reliable depth 1).
 
 Run it next to the sim (`knit up --only ...,thin`); a viewer across a slow link subscribes to the thin topic.
 """
@@ -40,7 +40,7 @@ class ThinNode(Node):
         self.relayed += 1
         if self.relayed == 1:
             self.status.ok(f"relaying {YARN_STATE} -> {YARN_STATE_THIN} (float32 positions, "
-                           f"<= {self.get_parameter('rate').value} Hz, best effort)", generation=1)
+                           f"<= {self.get_parameter('rate').value} Hz, reliable, depth 1)", generation=1)
 
 
 def main(argv=None):

@@ -193,11 +193,14 @@ class Lab:
 
 
 def dds_ports(domain_id: int, participants: int = 10) -> list[int]:
-    """UDP ports a host's DDS participants receive on (RTPS default port mapping, Fast DDS): discovery multicast
-    7400 + 250 d, then for participant i = 0, 1, ... discovery unicast 7410 + 250 d + 2 i and user data unicast
-    7411 + 250 d + 2 i. One participant per process (each knit node is one)."""
+    """UDP ports a host's DDS participants receive on, Fast DDS as we install it. The RTPS default port mapping:
+    discovery multicast 7400 + 250 d, then for participant i = 0, 1, ... discovery unicast 7410 + 250 d + 2 i and
+    user data unicast 7411 + 250 d + 2 i (one participant per process: each knit node is one). Besides, each
+    participant listens on 7000 + i, whatever the domain (seen with ss; peers send RTPS there, and without it node
+    names never reached the other host in tests/test_across_hosts.py)."""
     base = 7400 + 250 * int(domain_id)
-    return [base] + [base + 10 + 2 * i + k for i in range(participants) for k in (0, 1)]
+    return ([base] + [base + 10 + 2 * i + k for i in range(participants) for k in (0, 1)]
+            + [7000 + i for i in range(participants)])
 
 
 def wait_until(predicate, timeout: float, what: str, poll: float = 0.05):
