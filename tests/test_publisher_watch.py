@@ -3,8 +3,10 @@ alive (here: the process is frozen with SIGSTOP, as a host that hangs or a cut l
 The same without root, on one host; tests/test_across_hosts.py cuts a real link."""
 import signal
 
-from knit_interfaces.msg import RestState, Status
-from knit_ros.qos import LATCHED, REST_STATE, STATUS, TOPOLOGY
+from rclpy.event_handler import SubscriptionEventCallbacks
+
+from knit_interfaces.msg import RestState, Status, Topology
+from knit_ros.qos import LATCHED, REST_STATE, STATUS, TOPOLOGY, WATCH
 from knit_ros.testing import Probe, start_node, stop_node
 
 
@@ -16,6 +18,12 @@ def test_rest_state_reports_a_frozen_pattern_node(child_env):
         probe.subscribe(Status, STATUS, LATCHED)
         probe.subscribe(RestState, REST_STATE, LATCHED)
         probe.wait_for(lambda: probe.messages(REST_STATE), 60, "a rest state")
+        # A writer counts as alive for a watch once its first liveliness assertion arrives (about once per lease):
+        # freeze the pattern node only after a watch like the rest_state node's has heard one.
+        alive = []
+        probe.node.create_subscription(Topology, TOPOLOGY, lambda _m: None, WATCH, raw=True, event_callbacks=
+                                       SubscriptionEventCallbacks(liveliness=lambda i: alive.append(i.alive_count)))
+        probe.wait_for(lambda: alive and alive[-1] > 0, 30, "the pattern node's liveliness")
 
         def from_rest(code):
             return [s for s in probe.messages(STATUS) if s.node == "rest_state" and s.code == code]

@@ -52,7 +52,8 @@ class PublisherWatch:
 
     It has a side subscription of its own (raw, best effort, depth 1, data dropped) that requests the lease, so the
     node's data subscription keeps matching every publisher. Only publishers that offer a lease of at most
-    WATCH_LEASE (knit_ros.qos.leased) are watched.
+    WATCH_LEASE (knit_ros.qos.leased) are watched, from their first liveliness assertion on (DDS counts a writer
+    alive once it has heard from it: one that goes silent within about a lease of being discovered is not reported).
     """
 
     def __init__(self, node, status: StatusReporter, msg_type, topic: str, generation=lambda: 0):
