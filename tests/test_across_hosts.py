@@ -47,7 +47,8 @@ run: {{duration: 0, output_rate: 20.0, real_time_factor: 1.0}}
 PROFILE = str(Path(__file__).resolve().parent.parent / "docs" / "fastdds-no-ip-fragments.xml")
 WAIT = 30.0  # s, upper bound for anything to show up; never waited for when things work
 
-pytestmark = pytest.mark.skipif(netlab.unavailable() is not None, reason=str(netlab.unavailable()))
+_WHY_NOT = netlab.unavailable()
+pytestmark = pytest.mark.skipif(_WHY_NOT is not None, reason=f"no network namespaces: {_WHY_NOT}")
 
 
 class HostProcess:
