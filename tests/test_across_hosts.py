@@ -138,8 +138,12 @@ def capture(lab, host):
 
 
 def capture_result(cap):
+    """The capture's counts, or its output if it gave none (called in `finally`: never raises over a failure)."""
     cap.stop()
-    cap.wait(lambda: [r for r in cap.records if "rtps" in r], "the capture's counts", timeout=5)
+    try:
+        cap.wait(lambda: [r for r in cap.records if "rtps" in r], "the capture's counts", timeout=5)
+    except AssertionError as exc:
+        return {"rtps": None, "error": str(exc)}
     return [r for r in cap.records if "rtps" in r][-1]
 
 
@@ -162,6 +166,7 @@ def test_default_settings_keep_every_packet_on_its_host(lab, scene, child_env):
     finally:
         counts = capture_result(cap)
         stop_all(procs)
+    assert counts["rtps"] is not None, counts
     assert counts["rtps"] == 0, f"DDS packets crossed to the other host with default settings: {counts}"
     assert not any("rest state 1" in ln for ln in procs["b"].lines), "host B built a rest state from host A's pattern"
 
@@ -221,5 +226,5 @@ def test_graph_across_two_hosts_survives_a_cut_link(lab, scene, child_env, disco
     finally:
         counts = capture_result(cap)
         rcs = stop_all(procs)
-    assert counts["rtps"] > 0, counts  # the capture sees DDS when it does cross
+    assert counts["rtps"] is not None and counts["rtps"] > 0, counts  # the capture sees DDS when it does cross
     assert rcs["a"] == 0 and rcs["b"] == 0, (rcs, "\n".join(a.lines[-20:] + b.lines[-20:]))

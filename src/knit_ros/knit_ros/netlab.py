@@ -2,9 +2,10 @@
 
 Each host is a network namespace with its own loopback and one veth end, and its own /dev/shm (a directory of the
 machine's /dev/shm bind-mounted over it in each process's mount namespace, which `ip netns exec` makes): processes
-of one host share memory as on one machine, and DDS's shared-memory transport cannot short-cut between "hosts". Addresses (10.231.0.x/24) exist only
-inside these namespaces: nothing is routed anywhere else. Needs root (CAP_SYS_ADMIN + CAP_NET_ADMIN) and the `ip`
-command; `unavailable()` says why a lab cannot be made here. No rclpy import.
+of one host share memory as on one machine, and DDS's shared-memory transport cannot short-cut between "hosts".
+Addresses (10.231.0.x/24) exist only inside these namespaces: nothing is routed anywhere else. Needs root
+(CAP_SYS_ADMIN + CAP_NET_ADMIN) and the `ip` command; `unavailable()` says why a lab cannot be made here.
+`close()` (also on an exception) stops what runs in the lab and deletes its namespaces and directories. No rclpy.
 
     with Lab(("a", "b")) as lab:         # one link a <-> b, a = 10.231.0.1, b = 10.231.0.2
         p = lab.popen("a", [sys.executable, "-m", "knit_cli", "up", "--only", "pattern"], env=env)
