@@ -60,9 +60,12 @@ class PublisherWatch:
         self._node, self._status, self._topic, self._generation = node, status, topic, generation
         self.lost = 0        # publishers of the topic currently not alive
         self._names = set()  # publishing nodes seen alive: named when they are lost
+        # A publisher offering no lease (a bag replay, `ros2 topic pub`) does not match the side subscription: it is
+        # simply not watched (silenced here; that publisher's own node still logs one incompatible-QoS warning).
         self.subscription = node.create_subscription(
             msg_type, topic, lambda _data: None, WATCH, raw=True,
-            event_callbacks=SubscriptionEventCallbacks(liveliness=self._on_liveliness))
+            event_callbacks=SubscriptionEventCallbacks(liveliness=self._on_liveliness,
+                                                       incompatible_qos=lambda _event: None))
 
     def _publishers(self) -> set:
         try:
