@@ -12,6 +12,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/Bindings.msg"
   "msg/RestState.msg"
   "msg/YarnState.msg"
+  "msg/YarnStateThin.msg"
   "msg/SimDiagnostics.msg"
   "msg/MachineInfo.msg"
   "msg/MachineState.msg"

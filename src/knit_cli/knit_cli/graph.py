@@ -39,6 +39,11 @@ DEFAULT_GRAPH: List[GraphNode] = [
     GraphNode('recorder', module='knit_bridge.recorder_node'),
 ]
 
+# Nodes that only start when named with --only (deployment helpers, e.g. for a graph split over hosts).
+OPTIONAL_NODES: List[GraphNode] = [
+    GraphNode('thin', module='knit_bridge.thin_node'),  # /knit/yarn_state_thin for viewers on slow links
+]
+
 
 # A scene with a `machine:` section follows a knitting machine: the machine node and the twin take the pattern
 # node's place (knit_machine); the rest of the graph is the same.
