@@ -26,6 +26,7 @@ COMMANDS: Dict[str, Tuple[str, str]] = {
     'replay': ('knit_bridge.replay:cli', 'republish a recorded bag with its original timing'),
     'bag2rrd': ('knit_bridge.bag2rrd:cli', 'convert a recorded bag to a Rerun .rrd file'),
     'render': ('knit_geometry.render:main', 'render tyings\' rest states to PNG: knit render OUT_DIR [TYING...]'),
+    'bench': ('knit_bench.cli:main', 'benchmarks: knit bench accuracy|perf|effects|latency [--quick] -> docs/bench/'),
 }
 
 ENTRY_POINT_GROUP = 'knit_cli.commands'

@@ -1,0 +1,38 @@
+"""`knit bench accuracy|perf|effects|latency [--quick] [--out DIR]`: writes DIR/<name>.md and DIR/<name>_*.png
+(default docs/bench), each stamped with the machine and the exact command; progress on the terminal."""
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+SUBCOMMANDS = {
+    "accuracy": "work-precision diagrams: error against wall time (integrators, dt, Newton tol, spatial choices)",
+    "perf": "cost per step and real-time factor for jersey swatches 5x5..100x100, by effect and solver phase",
+    "effects": "each effect's share of step time on every shipped scene, and the speed-up from leaving it out",
+    "latency": "pattern save -> topology -> rest state -> first yarn state, distribution over repeated edits",
+}
+
+
+def parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="knit bench", description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = p.add_subparsers(dest="which", required=True, metavar="{" + ",".join(SUBCOMMANDS) + "}")
+    for name, text in SUBCOMMANDS.items():
+        sp = sub.add_parser(name, help=text, description=text)
+        sp.add_argument("--quick", action="store_true", help="seconds-long sizes (what CI runs)")
+        sp.add_argument("--out", default="docs/bench", help="output directory (default docs/bench)")
+        importlib.import_module(f"knit_bench.{name}").add_arguments(sp)
+    return p
+
+
+def main(argv=None) -> int:
+    argv = sys.argv[1:] if argv is None else list(argv)
+    import matplotlib
+    matplotlib.use("Agg")          # files only, never a display
+    args = parser().parse_args(argv)
+    return int(importlib.import_module(f"knit_bench.{args.which}").run(args, argv) or 0)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
