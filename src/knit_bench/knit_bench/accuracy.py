@@ -271,7 +271,7 @@ def analytic_spatial(rep, quick, budget_s):
     choices = [("gauss", g) for g in ((3, 4) if quick else (2, 3, 4, 6))]
     choices += [("segments", n) for n in ((12,) if quick else (9, 15, 27, 51))]
     choices += [("tension", t) for t in ((1.0,) if quick else (0.1, 0.5, 1.0, 2.0))]
-    for name in (("catenary",) if quick else ("taut", "catenary")):
+    for name in (("catenary",) if quick else ("taut", "catenary", "stretch")):
         case = CASES[name](quick)
         dt = min(case.dts)
         for kind, val in choices:
@@ -313,7 +313,7 @@ def jersey_sweep(rep, n, quick, budget_s):
     from knit_sim.scene import load_scene
     scene = load_scene("hanging_swatch")
     fields = common.jersey_fields(n, scene.geometry)
-    T = 0.2 if quick else 1.0
+    T = 0.2 if quick else 0.5
     sdt = float(scene.integrator.get("dt", 0.05))
     stol = float(scene.integrator.get("newton_tol", 1e-6))
     ref_dt = sdt / (2 if quick else 8)
@@ -473,16 +473,17 @@ def run(args, argv) -> int:
     sizes = [int(s) for s in (args.sizes or ("3" if quick else "10,20")).split(",")]
     figs_ok = []
     if not args.skip_analytic:
-        runs, notes = analytic_sweep(rep, quick, budget_s)
-        spatial = analytic_spatial(rep, quick, budget_s)
+        small = min(budget_s, 20.0)         # the analytic models are small: a run over 20 s is a failure
+        runs, notes = analytic_sweep(rep, quick, small)
+        spatial = analytic_spatial(rep, quick, small)
         fig, axes = common.new_figure(3, 1, width=4.6)
         for ax, name in zip(axes[0], CASES):
             _wp_axes(ax, [r for r in runs if r.case == name], f"{name}: every integrator, dt x Newton tol",
                      ylabel=ERROR_LABEL[name])
         rep.add_figure(fig, "analytic", "Error against wall time on the analytic cases; one line per integrator "
                        "and Newton tolerance, the points along it are the dt sweep (largest dt left).")
-        fig, axes = common.new_figure(2, 1, width=5.5)
-        for ax, name in zip(axes[0], ("taut", "catenary")):
+        fig, axes = common.new_figure(3, 1, width=4.6)
+        for ax, name in zip(axes[0], ("taut", "catenary", "stretch")):
             for kind, mk in (("gauss", "o"), ("segments", "s"), ("tension", "^")):
                 rs = [r for r in spatial if r.case == name and r.variant.startswith(kind) and r.ok]
                 if rs:

@@ -1,6 +1,163 @@
+"""knit bench latency: pattern file save -> new topology -> new rest state -> first yarn state of the new
+pattern, through the live graph (pattern, rest_state and sim nodes as their own processes, `knit up --only`),
+as a distribution over repeated edits (the method of bench/bench_edit_latency.py).
+
+Baseline in the same run: the same work in process, per edit -- parse, rest state, model build, first step --
+so the graph's figures are also given as ratios to the libraries' own time.
+"""
+from __future__ import annotations
+
+import os
+import signal
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+
+import numpy as np
+
+from . import common
+from .common import fmt
+
+STAGES = ("topology", "rest_state", "yarn_state")
+
+
+def in_process(scene, text):
+    """(topology s, rest state s, model build s, first step s) of one edit in this process."""
+    import knit_geometry as kg
+    import knit_topology as kt
+    from knit_sim.runner import SimRunner
+    t0 = time.perf_counter()
+    topo = kt.parse(text)
+    t1 = time.perf_counter()
+    fields = kg.to_fields(kg.build_rest_state(topo, kg.GeometryParams(**scene.geometry)))
+    t2 = time.perf_counter()
+    r = SimRunner(scene)
+    r.load_rest(fields)
+    t3 = time.perf_counter()
+    r.advance(r.sim.dt)
+    t4 = time.perf_counter()
+    return t1 - t0, t2 - t1, t3 - t2, t4 - t3
+
+
+def graph(scene_path, pattern, texts, timeout, progress):
+    """Latencies (s) per stage and edit through the real nodes."""
+    from knit_interfaces.msg import RestState, Topology, YarnState
+    from knit_ros.qos import LATCHED, REST_STATE, STREAM, TOPOLOGY, YARN_STATE
+    from knit_ros.testing import Probe
+
+    def gen(topic, msg):
+        return msg.rest_generation if topic == YARN_STATE else msg.generation
+
+    proc = subprocess.Popen([sys.executable, "-m", "knit_cli", "up", scene_path, "--only", "pattern,rest_state,sim"],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT)
+    probe = Probe("knit_bench_latency")
+    stages = {s: [] for s in STAGES}
+    try:
+        probe.subscribe(Topology, TOPOLOGY, LATCHED)
+        probe.subscribe(RestState, REST_STATE, LATCHED)
+        probe.subscribe(YarnState, YARN_STATE, STREAM)
+        probe.wait_for(lambda: probe.messages(YARN_STATE) and probe.messages(REST_STATE) and
+                       probe.messages(TOPOLOGY), timeout, "first topology, rest state and yarn state")
+        arrival = {}
+        types = {TOPOLOGY: Topology, REST_STATE: RestState, YARN_STATE: YarnState}
+        for topic in (TOPOLOGY, REST_STATE, YARN_STATE):   # arrival time of the first message of each generation
+            probe.node.create_subscription(types[topic], topic,
+                                           lambda m, t=topic: arrival.setdefault((t, gen(t, m)), time.perf_counter()),
+                                           LATCHED if topic != YARN_STATE else STREAM)
+        for k in range(1, len(texts)):
+            g_topo = max(m.generation for m in probe.messages(TOPOLOGY)) + 1
+            g_rest = max(m.generation for m in probe.messages(REST_STATE)) + 1
+            tmp = pattern + ".tmp"
+            with open(tmp, "w") as f:
+                f.write(texts[k])
+            t_save = time.perf_counter()
+            os.replace(tmp, pattern)               # atomic save, as editors do
+            probe.wait_for(lambda: (YARN_STATE, g_rest) in arrival, timeout, f"yarn state of edit {k}")
+            stages["topology"].append(arrival[(TOPOLOGY, g_topo)] - t_save)
+            stages["rest_state"].append(arrival[(REST_STATE, g_rest)] - t_save)
+            stages["yarn_state"].append(arrival[(YARN_STATE, g_rest)] - t_save)
+            progress(f"edit {k}/{len(texts) - 1}: " + ", ".join(f"{s} {v[-1] * 1e3:.0f} ms" for s, v in stages.items()))
+    finally:
+        probe.close()
+        proc.send_signal(signal.SIGINT)
+        try:
+            proc.wait(60)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+    return stages
+
+
 def add_arguments(p):
-    pass
+    p.add_argument("--size", type=int, default=None, help="swatch n needles x n (or n + 1) rows (default 20; "
+                   "--quick 5)")
+    p.add_argument("--edits", type=int, default=None, help="edits (default 20; --quick 3)")
+    p.add_argument("--timeout", type=float, default=120.0, help="longest wait for any one message, s")
 
 
-def run(args, argv):
-    raise SystemExit("todo")
+def run(args, argv) -> int:
+    from knit_sim.scene import load_scene, parse_scene
+    os.environ.setdefault("ROS_DOMAIN_ID", str(150 + os.getpid() % 50))
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    size = args.size or (5 if args.quick else 20)
+    edits = args.edits or (3 if args.quick else 20)
+    rep = common.Report("latency", args.out, argv)
+    tmp = tempfile.mkdtemp(prefix="knit-bench-latency-")
+    pattern = os.path.join(tmp, "swatch.knit")
+    # alternate n x n and n x (n + 1): every edit is a real topology change of the same size class
+    texts = [common.jersey_text(size, size + k % 2) for k in range(edits + 1)]
+    with open(pattern, "w") as f:
+        f.write(texts[0])
+    base = open(load_scene("hanging_swatch").source).read()
+    scene_text = base.replace("tying: jersey20", f"file: {pattern}")
+    scene_path = os.path.join(tmp, "scene.yaml")
+    with open(scene_path, "w") as f:
+        f.write(scene_text)
+    scene = parse_scene(scene_text)
+    rep.progress(f"in-process baseline, {edits} edits of a {size}x{size} jersey")
+    inproc = np.array([in_process(scene, texts[k]) for k in range(1, edits + 1)])
+    rep.progress("in process (median): " + ", ".join(
+        f"{n} {1e3 * v:.0f} ms" for n, v in zip(("topology", "rest state", "model build", "first step"),
+                                               np.median(inproc, axis=0))))
+    rep.progress(f"graph: knit up {scene_path} --only pattern,rest_state,sim")
+    stages = graph(scene_path, pattern, texts, args.timeout, rep.progress)
+    baseline = float(np.median(inproc.sum(axis=1)))
+
+    fig, axes = common.new_figure(2, 1, width=5.0)
+    ax = axes[0][0]
+    data = [1e3 * np.array(stages[s]) for s in STAGES]
+    ax.boxplot(data, showfliers=True)
+    for i, d in enumerate(data):
+        ax.plot(np.full(len(d), i + 1) + np.random.default_rng(i).uniform(-0.12, 0.12, len(d)), d, ".", ms=4,
+                alpha=0.6)
+    ax.set_xticks(range(1, len(STAGES) + 1), ["new topology", "new rest state", "first yarn state"], fontsize=7)
+    ax.set_ylabel("ms after the pattern file is saved", fontsize=8)
+    ax.set_title(f"live graph, {edits} edits of a {size}x{size} jersey", fontsize=9)
+    ax.grid(True, axis="y", alpha=0.3)
+    ax.tick_params(labelsize=7)
+    ax = axes[0][1]
+    names = ("topology", "rest state", "model build", "first step")
+    ax.boxplot([1e3 * inproc[:, i] for i in range(4)])
+    ax.set_xticks(range(1, 5), names, fontsize=7)
+    ax.set_ylabel("ms", fontsize=8)
+    ax.set_title("the same work in process (baseline)", fontsize=9)
+    ax.grid(True, axis="y", alpha=0.3)
+    ax.tick_params(labelsize=7)
+    rep.add_figure(fig, "edits", "Left: latency from saving the pattern file to the first new topology, rest "
+                   "state and yarn state on the wire (3 node processes). Right: the libraries' time for the same "
+                   "edits in one process.")
+
+    def row(name, v):
+        v = np.asarray(v)
+        return (name, fmt(1e3 * np.median(v)), fmt(1e3 * np.percentile(v, 10)), fmt(1e3 * np.percentile(v, 90)),
+                fmt(1e3 * v.max()), fmt(np.median(v) / baseline))
+    rows = [row(f"save → first new {s}", stages[s]) for s in STAGES]
+    rows += [row(f"in process: {n}", inproc[:, i]) for i, n in enumerate(names)]
+    rep.section(f"## {edits} edits of a {size}x{size} jersey (hanging_swatch settings)\n\n"
+                f"Baseline: in-process parse + rest state + model build + first step, median "
+                f"{baseline * 1e3:.0f} ms.\n\n" + rep.table(
+                    ["stage", "median (ms)", "p10 (ms)", "p90 (ms)", "max (ms)", "× baseline"], rows))
+    rep.finish()
+    return 0
