@@ -12,7 +12,7 @@
     its stability limit 2 / omega_max), and for the spatial choices: Gauss points per segment, segments,
     Catmull-Rom tension.
 (b) Jersey swatches (hanging_swatch settings on an n x n plain jersey): RMS position error at time T against
-    a reference run at a fine dt with Newton to 1e-9 m, as a fraction of the RMS displacement (the measure of
+    a reference run at a fine dt with a tight Newton tolerance, as a fraction of the RMS displacement (the measure of
     bench/bench_default_scene.py). The reference's own convergence is measured: the same run at dt/2.
     Spatial choices on the jersey (Gauss points, contact on/off) are compared at the same dt and tolerance
     against the finest choice, so the difference is the spatial one.
@@ -29,7 +29,19 @@ import numpy as np
 from . import common
 from .common import fmt
 
-DEFAULT_TOLS = (1e-4, 1e-6, 1e-8)
+
+
+def analytic_tols(quick):
+    """(sweep, tight) of the engine's Newton tolerance for the small analytic models."""
+    name, sweep, tight, _ = common.tolerance()
+    if name == "newton_tol":
+        return ((1e-6,) if quick else (1e-5, 1e-7, 1e-9, 1e-11)), 1e-10
+    return ((sweep[1],) if quick else sweep), tight
+
+
+def tol_label(tol):
+    unit = common.tolerance()[3]
+    return f"{tol:g} {'m' if unit == 'm' else '(relative)'}"
 
 
 @dataclass
@@ -107,14 +119,14 @@ class Taut(Case):
         self.dts = tuple(period * np.array([0.05, 0.025] if quick else [0.1, 0.05, 0.025, 0.0125]))
 
     def model(self, integrator, tol, gauss=4, n=None, tension=0.5):
-        from knit_sim import IntegratorOptions, Material, Model, Yarn
+        from knit_sim import Material, Model, Yarn
         n = n or self.n
         pts = _straight(n, self.L0)
         self.targets = pts * (1 + self.strain)
         ends = [0, 1, n - 2, n - 1]
         return Model([Yarn(pts, tension, 1e-3, self.lam)], Material(EA=self.EA, EI=1e-12),
                      ["stretching", {"name": "pins", "points": ends, "targets": self.targets[ends]}],
-                     integrator, IntegratorOptions(newton_tol=tol), n_gauss=gauss)
+                     integrator, common.make_options(tol=tol), n_gauss=gauss)
 
     def initial(self, model):
         from knit_sim import State
@@ -151,7 +163,7 @@ class Catenary(Case):
         self.dts = (0.08, 0.04) if quick else (0.08, 0.04, 0.02, 0.01)
 
     def model(self, integrator, tol, gauss=4, n=None, tension=0.5):
-        from knit_sim import IntegratorOptions, Material, Model, Yarn
+        from knit_sim import Material, Model, Yarn
         n = n or self.n
         x = np.linspace(0, self.D, n - 2)
         z = -0.3 * np.sin(np.pi * x / self.D)
@@ -160,7 +172,7 @@ class Catenary(Case):
         return Model([Yarn(pts, tension, 1e-3, self.lam)], Material(EA=self.EA, EI=0.0),
                      ["gravity", "stretching", {"name": "air_drag", "rate": 4.0},
                       {"name": "pins", "points": [0, 1, n - 2, n - 1]}], integrator,
-                     IntegratorOptions(newton_tol=tol), n_gauss=gauss)
+                     common.make_options(tol=tol), n_gauss=gauss)
 
     def error(self, model, state, samples):
         from scipy.optimize import brentq
@@ -185,14 +197,14 @@ class Stretch(Case):
         self.dts = (0.02, 0.01) if quick else (0.02, 0.01, 0.005, 0.0025)
 
     def model(self, integrator, tol, gauss=4, n=None, tension=0.5):
-        from knit_sim import IntegratorOptions, Material, Model, Yarn
+        from knit_sim import Material, Model, Yarn
         n = n or self.n
         pts = _straight(n, self.L0)
         return Model([Yarn(pts, tension, 1e-3, self.lam)], Material(EA=self.EA, EI=1e-8),
                      ["stretching", "bending", {"name": "air_drag", "rate": 60.0},
                       {"name": "pins", "points": [0, 1]},
                       {"name": "load", "points": [n - 2], "force": [self.F, 0, 0], "ramp": 0.05}],
-                     integrator, IntegratorOptions(newton_tol=tol), n_gauss=gauss)
+                     integrator, common.make_options(tol=tol), n_gauss=gauss)
 
     def error(self, model, state, samples):
         n = state.q.shape[0]
@@ -246,7 +258,7 @@ def explicit_dts(case: Case, quick: bool):
 def analytic_sweep(rep, quick, budget_s):
     from knit_sim import INTEGRATORS
     runs, notes = [], []
-    tols = (1e-6,) if quick else (1e-5, 1e-7, 1e-9, 1e-11)
+    tols, _ = analytic_tols(quick)
     for name, cls in CASES.items():
         case = cls(quick)
         for integ in INTEGRATORS:
@@ -257,7 +269,7 @@ def analytic_sweep(rep, quick, budget_s):
             else:
                 grid = [(dt, tol) for tol in tols for dt in case.dts]
             for dt, tol in grid:
-                r = simulate_case(case, integ, dt, tol if np.isfinite(tol) else 1e-9, budget_s)
+                r = simulate_case(case, integ, dt, tol if np.isfinite(tol) else None, budget_s)
                 r.tol = tol
                 runs.append(r)
                 rep.progress(f"{name:8s} {integ:17s} dt={dt:.3g} tol={fmt(tol)}: error {fmt(r.error)} "
@@ -276,7 +288,7 @@ def analytic_spatial(rep, quick, budget_s):
         dt = min(case.dts)
         for kind, val in choices:
             kw = {"gauss": {"gauss": val}, "segments": {"n": val + 3}, "tension": {"tension": val}}[kind]
-            r = simulate_case(case, "bdf2", dt, 1e-10, budget_s, variant=f"{kind}={val}", **kw)
+            r = simulate_case(case, "bdf2", dt, analytic_tols(quick)[1], budget_s, variant=f"{kind}={val}", **kw)
             runs.append(r)
             rep.progress(f"{name:8s} spatial {kind}={val}: error {fmt(r.error)} in {r.wall:.2f} s {r.note}")
     return runs
@@ -315,11 +327,12 @@ def jersey_sweep(rep, n, quick, budget_s):
     fields = common.jersey_fields(n, scene.geometry)
     T = 0.2 if quick else 0.5
     sdt = float(scene.integrator.get("dt", 0.05))
-    stol = float(scene.integrator.get("newton_tol", 1e-6))
+    from knit_sim.model import IntegratorOptions
+    tname, tsweep, _, _ = common.tolerance()
+    stol = float(scene.integrator.get(tname, IntegratorOptions.__dataclass_fields__[tname].default)) if tname else None
     ref_dt = sdt / (2 if quick else 8)
-    tight = {"newton_tol": 1e-9, "max_newton": 100}
-    rep.progress(f"jersey {n}x{n}: reference {scene.integrator.get('name')} dt={ref_dt:g} s, Newton 1e-9 m, "
-                 f"T={T:g} s")
+    tight = common.tight_options()
+    rep.progress(f"jersey {n}x{n}: reference {scene.integrator.get('name')} dt={ref_dt:g} s, {tight}, T={T:g} s")
     q_ref, rest, wall_ref, *_ , note_ref = jersey_run(scene, fields, T, 4 * budget_s, rep.progress,
                                                       {"dt": ref_dt, **tight})
     rep.progress(f"jersey {n}x{n}: reference check at dt={ref_dt / 2:g} s")
@@ -329,18 +342,18 @@ def jersey_sweep(rep, n, quick, budget_s):
     ref_conv = common.rms_error(q_ref, q_ref2, rest)
     info = {"n": n, "dofs": 3 * rest.shape[0], "T": T, "ref_dt": ref_dt, "ref_wall": wall_ref,
             "ref_conv": ref_conv, "disp": disp, "note": note_ref or note_ref2, "scene_dt": sdt, "scene_tol": stol,
-            "scene_integrator": scene.integrator.get("name")}
+            "scene_integrator": scene.integrator.get("name"), "tight": tight}
     rep.progress(f"jersey {n}x{n}: reference moves {100 * ref_conv:.3g} % of the RMS displacement "
                  f"({disp * 1e3:.3g} mm) when dt halves")
     runs = []
     dts = (sdt, sdt / 2) if quick else (sdt, sdt / 2, sdt / 4)
-    tols = (stol,) if quick else DEFAULT_TOLS
+    tols = (stol,) if quick else tsweep
     integs = ("bdf2", "implicit_euler") if quick else ("bdf2", "implicit_euler", "implicit_midpoint")
     for integ in integs:
         for tol in tols:
             for dt in dts:
                 q, _, wall, steps, rej, _, note = jersey_run(scene, fields, T, budget_s, rep.progress,
-                                                             {"name": integ, "dt": dt, "newton_tol": tol})
+                                                             {"name": integ, "dt": dt, **({tname: tol} if tname else {})})
                 r = Run(f"jersey{n}", integ, dt, tol, error=common.rms_error(q, q_ref, rest) if not note else
                         float("nan"), wall=wall, steps=steps, rejections=rej, note=note)
                 r.extra["default"] = (integ == scene.integrator.get("name") and dt == sdt and tol == stol)
@@ -388,8 +401,10 @@ def _power_omega(model, iters=40):
 
 
 def jersey_spatial(rep, scene, fields, T, n, quick, budget_s):
-    """Gauss points and contact on the jersey at the scene's dt, Newton 1e-8 m: difference to the finest choice."""
-    integ = {"newton_tol": 1e-8, "max_newton": 50}
+    """Gauss points and contact on the jersey at the scene's dt and the tightest tolerance of the sweep:
+    difference to the finest choice."""
+    tname, tsweep, _, _ = common.tolerance()
+    integ = {**({tname: tsweep[-1]} if tname else {}), "max_newton": 50}
     runs = []
     gs = (3, 4) if quick else (2, 3, 4, 6)
     finest = max(gs)
@@ -401,15 +416,15 @@ def jersey_spatial(rep, scene, fields, T, n, quick, budget_s):
         q, rest, wall, steps, rej, _, note = res[g]
         qf = res[finest][0]
         err = common.rms_error(q, qf, rest) if not (note or res[finest][6]) else float("nan")
-        runs.append(Run(f"jersey{n}", str(scene.integrator.get("name")), float(scene.integrator["dt"]), 1e-8,
+        runs.append(Run(f"jersey{n}", str(scene.integrator.get("name")), float(scene.integrator["dt"]), tsweep[-1],
                         f"gauss={g}", err, wall, steps, rej, note))
     k = 1e4
     on = jersey_run(scene, fields, T, budget_s, rep.progress, integ, add=[("contact", {"stiffness": k})])
     off = res[4] if 4 in res else res[finest]
     err = common.rms_error(off[0], on[0], on[1]) if not (on[6] or off[6]) else float("nan")
-    runs.append(Run(f"jersey{n}", str(scene.integrator.get("name")), float(scene.integrator["dt"]), 1e-8,
+    runs.append(Run(f"jersey{n}", str(scene.integrator.get("name")), float(scene.integrator["dt"]), tsweep[-1],
                     "contact off (vs on)", err, off[2], off[3], off[4], off[6]))
-    runs.append(Run(f"jersey{n}", str(scene.integrator.get("name")), float(scene.integrator["dt"]), 1e-8,
+    runs.append(Run(f"jersey{n}", str(scene.integrator.get("name")), float(scene.integrator["dt"]), tsweep[-1],
                     f"contact on (k={k:g} N/m)", 0.0, on[2], on[3], on[4], on[6]))
     rep.progress(f"jersey {n}x{n} contact on: {on[2]:.2f} s {on[6]}; off differs by {fmt(err)}")
     return runs
@@ -433,7 +448,7 @@ def _wp_axes(ax, runs, title, xlabel="wall time (s)", ylabel="error"):
             if not rs:
                 continue
             mk = MARKERS[tols.index(tol) % len(MARKERS)] if tol is not None else "x"
-            lab = f"{integ}" + (f", tol {tol:g} m" if tol is not None else " (dt < stability limit)")
+            lab = f"{integ}" + (f", tol {tol_label(tol)}" if tol is not None else " (dt < stability limit)")
             ax.loglog([r.wall for r in rs], [r.error for r in rs], marker=mk, color=COLORS[integ], lw=1,
                       ms=4, label=lab, alpha=0.85)
             for r in rs:
@@ -491,7 +506,8 @@ def run(args, argv) -> int:
                               label=kind)
                     for r in rs:
                         ax.annotate(r.variant.split("=")[1], (r.wall, max(r.error, 1e-16)), fontsize=6)
-            ax.set_title(f"{name}: spatial choices (bdf2, fine dt, tol 1e-10 m)", fontsize=9)
+            ax.set_title(f"{name}: spatial choices (bdf2, finest dt, tol {tol_label(analytic_tols(quick)[1])})",
+                         fontsize=8)
             ax.set_xlabel("wall time (s)", fontsize=8)
             ax.set_ylabel(ERROR_LABEL[name], fontsize=8)
             ax.grid(True, which="both", alpha=0.3)
@@ -505,7 +521,8 @@ def run(args, argv) -> int:
             [(r.case, r.integrator, fmt(r.dt), fmt(r.tol), fmt(r.error), f"{r.wall:.3f}", r.steps, r.rejections,
               r.note[:80])
              for r in runs]))
-        rep.section("## Spatial choices (analytic cases, bdf2 at the finest dt, Newton 1e-10 m)\n\n" + rep.table(
+        rep.section(f"## Spatial choices (analytic cases, bdf2 at the finest dt, Newton tolerance "
+                    f"{tol_label(analytic_tols(quick)[1])})\n\n" + rep.table(
             ["case", "choice", "error", "wall (s)", "note"],
             [(r.case, r.variant, fmt(r.error), f"{r.wall:.3f}", r.note[:80]) for r in spatial]))
         figs_ok.append("analytic")
@@ -529,7 +546,7 @@ def run(args, argv) -> int:
                      + r.note[:70]) for r in runs]
             rep.section(
                 f"## {n}x{n} jersey, hanging_swatch settings, T = {info['T']:g} s ({info['dofs']} DoFs)\n\n"
-                f"- reference: {info['scene_integrator']} dt = {info['ref_dt']:g} s, Newton 1e-9 m "
+                f"- reference: {info['scene_integrator']} dt = {info['ref_dt']:g} s, {info['tight']} "
                 f"({info['ref_wall']:.1f} s wall); converged: the same run at dt/2 differs by "
                 f"{100 * info['ref_conv']:.3g} % of the RMS displacement ({info['disp'] * 1e3:.3g} mm)"
                 f"{' — ' + info['note'] if info['note'] else ''}\n{exp_line}\n"
@@ -538,7 +555,7 @@ def run(args, argv) -> int:
                 f"both faster and more accurate\n\n" + rep.table(
                     ["integrator", "dt (s)", "Newton tol (m)", "error", "wall (s)", "× default wall", "steps",
                      "rejected", "note"], rows)
-                + "\nSpatial choices at the scene's dt, Newton 1e-8 m (error = difference to the finest choice; "
+                + "\nSpatial choices at the scene's dt, the sweep's tightest tolerance (error = difference to the finest choice; "
                   "for contact: between off and on):\n\n" + rep.table(
                     ["choice", "difference", "wall (s)", "× default wall", "rejected", "note"],
                     [(r.variant, fmt(r.error), f"{r.wall:.2f}",

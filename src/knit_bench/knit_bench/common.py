@@ -39,6 +39,41 @@ def option_names() -> set:
     return set(IntegratorOptions.__dataclass_fields__)
 
 
+def tolerance():
+    """(option name, sweep values, tight value, unit) of the engine's Newton tolerance: today's absolute
+    `newton_tol` (m); an engine with a relative `rtol` instead gets a relative sweep."""
+    names = option_names()
+    if "newton_tol" in names:
+        return "newton_tol", (1e-4, 1e-6, 1e-8), 1e-9, "m"
+    if "rtol" in names:
+        return "rtol", (1e-1, 1e-2, 1e-3, 1e-4), 1e-8, "relative"
+    return None, (None,), None, ""
+
+
+def tight_options() -> dict:
+    """Integrator settings of a converged reference run: tight Newton tolerance, many iterations, and full Newton
+    where the engine offers it."""
+    name, _, tight, _ = tolerance()
+    names = option_names()
+    out = {name: tight} if name else {}
+    if "max_newton" in names:
+        out["max_newton"] = 100
+    return out
+
+
+def make_options(**kw):
+    """IntegratorOptions from keyword arguments; `tol` maps to the engine's tolerance option, names the engine
+    does not have are dropped."""
+    from knit_sim.model import IntegratorOptions
+    if "tol" in kw:
+        tol = kw.pop("tol")
+        name = tolerance()[0]
+        if name and tol is not None:
+            kw[name] = tol
+    names = option_names()
+    return IntegratorOptions(**{k: v for k, v in kw.items() if k in names})
+
+
 def effect_names(sim) -> list:
     m = sim.model
     return [e.name for e in list(m.effects) + list(m.constraints)]
