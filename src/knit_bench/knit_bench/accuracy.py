@@ -300,7 +300,10 @@ def jersey_run(scene, fields, T, budget_s, progress, integrator=None, gauss=None
     sc = common.scene_with(scene, integrator=integrator, add=add, drop=drop)
     note = ""
     t0 = time.perf_counter()
-    r = common.runner(sc, fields, gauss)
+    try:
+        r = common.runner(sc, fields, gauss)
+    except Exception as exc:       # e.g. a discretization the engine refuses: a result, not a crash
+        return None, None, float("nan"), 0, 0, 0.0, f"{type(exc).__name__}: {str(exc)[-100:]}"
     build = time.perf_counter() - t0
     t0 = time.perf_counter()
     last = t0
@@ -416,6 +419,7 @@ def jersey_spatial(rep, scene, fields, T, n, quick, budget_s):
         q, rest, wall, steps, rej, _, note = res[g]
         qf = res[finest][0]
         err = common.rms_error(q, qf, rest) if not (note or res[finest][6]) else float("nan")
+        wall = wall if np.isfinite(wall) else 0.0
         runs.append(Run(f"jersey{n}", str(scene.integrator.get("name")), float(scene.integrator["dt"]), tsweep[-1],
                         f"gauss={g}", err, wall, steps, rej, note))
     k = 1e4
@@ -488,7 +492,7 @@ def run(args, argv) -> int:
     sizes = [int(s) for s in (args.sizes or ("3" if quick else "10,20")).split(",")]
     figs_ok = []
     if not args.skip_analytic:
-        small = min(budget_s, 20.0)         # the analytic models are small: a run over 20 s is a failure
+        small = min(budget_s, 0.5 if quick else 10.0)   # small models: a run over 10 s is a failure
         runs, notes = analytic_sweep(rep, quick, small)
         spatial = analytic_spatial(rep, quick, small)
         fig, axes = common.new_figure(3, 1, width=4.6)

@@ -2,7 +2,7 @@
 (hanging_swatch settings), split by effect and solver phase, with peak memory; log-log cost against DoFs with
 the fitted slope.
 
-Each size runs in its own child process (`python -m knit_bench.perf --child N`): its peak resident memory
+Each size runs in its own child process, with its address space capped (6 GiB, KNIT_BENCH_MEM_GB) (`python -m knit_bench.perf --child N`): its peak resident memory
 (getrusage ru_maxrss, which includes the sparse factorization's C allocations) is that size's alone, and a size
 that goes over its wall-time budget is stopped without losing the steps it finished (the child reports one
 JSON line per step). Costs are also given as ratios to the smallest swatch measured in the same run.
@@ -30,6 +30,11 @@ def child(n: int, steps: int, scene_name: str):
     def emit(**kw):
         print(json.dumps(kw), flush=True)
 
+    # a size too large for this machine fails with MemoryError in its own process instead of pushing the shared
+    # machine into swap (address-space cap, GiB; KNIT_BENCH_MEM_GB overrides)
+    cap = int(float(os.environ.get("KNIT_BENCH_MEM_GB", "6")) * 2 ** 30)
+    resource.setrlimit(resource.RLIMIT_AS, (cap, cap))
+
     rss0 = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
     scene = load_scene(scene_name)
     t0 = time.perf_counter()
@@ -47,7 +52,7 @@ def child(n: int, steps: int, scene_name: str):
         err = ""
         try:
             r.advance(r.sim.dt)
-        except Exception as exc:     # typed engine error: reported, the size ends here
+        except (Exception, MemoryError) as exc:     # typed engine error or out of memory: reported, size ends
             err = f"{type(exc).__name__}: {str(exc)[:120]}"
         emit(kind="step", k=k, wall=time.perf_counter() - t0, t=float(r.sim.state.t), steps=int(r.sim.steps),
              rejections=int(r.sim.rejections), timers=common.timers(r.sim), counters=common.counters(r.sim),
@@ -79,7 +84,9 @@ def run_size(n, steps, budget_s, scene, progress):
     th.start()
     th.join(budget_s)
     note = ""
-    if proc.poll() is None:
+    try:
+        proc.wait(timeout=10 if not th.is_alive() else 0.01)     # output ended: let it exit
+    except subprocess.TimeoutExpired:
         proc.kill()              # our own child, by its handle
         note = f"stopped at the {budget_s:g} s budget"
     proc.wait()
@@ -113,8 +120,9 @@ def summarize(n, lines, note, wall):
         out["rtf"] = setup["dt"] / out["steady"]
         t_a, t_b = st[0]["timers"], steady[-1]["timers"]
         per = {k: (t_b.get(k, 0.0) - t_a.get(k, 0.0)) / len(steady) for k in t_b}
-        out["per_step"] = per
-        out["other"] = max(0.0, float(np.mean(walls)) - sum(per.values()))
+        out["per_step"] = per                       # mean over the steps after the first
+        out["mean"] = float(np.mean(walls))
+        out["other"] = max(0.0, out["mean"] - sum(per.values()))
     return out
 
 
@@ -183,7 +191,7 @@ def run(args, argv) -> int:
     x = np.arange(len(with_split))
     for k in names:
         vals = np.array([(r["per_step"].get(k, 0.0) if k != "other" else r["other"]) /
-                         max(r["steady"], 1e-12) * 100 for r in with_split])
+                         max(r["mean"], 1e-12) * 100 for r in with_split])
         if vals.any():
             ax.bar(x, vals, bottom=bottom, label=k)
             bottom += vals
@@ -205,14 +213,17 @@ def run(args, argv) -> int:
              for r in rows]
     split = rep.table(["swatch"] + names + ["step"],
                       [(f"{r['n']}x{r['n']}", *[fmt(1e3 * (r["per_step"].get(k, 0.0) if k != "other" else r["other"]))
-                                                for k in names], fmt(1e3 * r["steady"])) for r in with_split])
+                                                for k in names], fmt(1e3 * r["mean"])) for r in with_split])
     rep.section(f"## Cost per step, {args.scene} settings on n x n plain jersey\n\n"
                 f"dt = {ok[0]['dt'] if ok else '—'} s; {steps} steps per size, the first (which factorizes) "
                 f"reported apart; the step cost is the median of the others. Fitted log-log slope of the step "
                 f"cost against DoFs: **{fmt(slope)}** (first step: {fmt(slope1)}). `× smallest`: ratio to the "
                 f"smallest swatch in this run. Peak RSS is the child process's (Python + numpy + factorization)."
                 f"\n\n" + rep.table(hdr, table) +
-                "\nPer step (ms; `other` = the step's wall time not under any timer):\n\n" + split)
+                "\nPer step, mean over the steps after the first (ms; `other` = wall time not under any timer; a "
+                "step that refactorizes counts in the mean, not in the median above):\n\n" + split)
+    import json
+    (rep.out / "perf.json").write_text(json.dumps(rows, indent=1, default=float))
     rep.finish()
     return 0
 
