@@ -342,7 +342,7 @@ def jersey_sweep(rep, n, quick, budget_s):
     q_ref2, _, wall_ref2, *_, note_ref2 = jersey_run(scene, fields, T, 8 * budget_s, rep.progress,
                                                      {"dt": ref_dt / 2, **tight})
     disp = float(np.sqrt(np.mean(np.sum((q_ref2 - rest) ** 2, axis=1))))
-    ref_conv = common.rms_error(q_ref, q_ref2, rest)
+    ref_conv = common.rms_error(q_ref, q_ref2, rest) if not (note_ref or note_ref2) else float("nan")
     info = {"n": n, "dofs": 3 * rest.shape[0], "T": T, "ref_dt": ref_dt, "ref_wall": wall_ref,
             "ref_conv": ref_conv, "disp": disp, "note": note_ref or note_ref2, "scene_dt": sdt, "scene_tol": stol,
             "scene_integrator": scene.integrator.get("name"), "tight": tight}
@@ -357,8 +357,10 @@ def jersey_sweep(rep, n, quick, budget_s):
             for dt in dts:
                 q, _, wall, steps, rej, _, note = jersey_run(scene, fields, T, budget_s, rep.progress,
                                                              {"name": integ, "dt": dt, **({tname: tol} if tname else {})})
-                r = Run(f"jersey{n}", integ, dt, tol, error=common.rms_error(q, q_ref, rest) if not note else
-                        float("nan"), wall=wall, steps=steps, rejections=rej, note=note)
+                valid = not note and not note_ref          # an unfinished reference measures nothing
+                r = Run(f"jersey{n}", integ, dt, tol, error=common.rms_error(q, q_ref, rest) if valid else
+                        float("nan"), wall=wall, steps=steps, rejections=rej,
+                        note=note or ("" if not note_ref else "reference unfinished: error not measured"))
                 r.extra["default"] = (integ == scene.integrator.get("name") and dt == sdt and tol == stol)
                 runs.append(r)
                 rep.progress(f"jersey {n}x{n} {integ:17s} dt={dt:g} tol={tol:g}: error {fmt(r.error)} in "
