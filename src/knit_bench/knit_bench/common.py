@@ -58,6 +58,10 @@ def tight_options() -> dict:
     out = {name: tight} if name else {}
     if "max_newton" in names:
         out["max_newton"] = 100
+    from knit_sim.model import IntegratorOptions
+    f = IntegratorOptions.__dataclass_fields__.get("refresh")
+    if f is not None and isinstance(f.default, str):
+        out["refresh"] = "always"         # full Newton: a Jacobian per iteration (an engine with that option)
     return out
 
 
