@@ -26,11 +26,13 @@ import numpy as np
 def timers(sim) -> dict:
     """Accumulated wall time per effect / solver phase (s). The new engine keeps them on the simulator's mutable
     side (sim.timers); today's on the model."""
-    return dict(getattr(sim, "timers", None) or sim.model.timers)
+    t = getattr(sim, "timers", None)
+    return dict(t if t is not None else sim.model.timers)
 
 
 def counters(sim) -> dict:
-    return dict(getattr(sim, "counters", None) or sim.model.counters)
+    c = getattr(sim, "counters", None)
+    return dict(c if c is not None else sim.model.counters)
 
 
 def option_names() -> set:
