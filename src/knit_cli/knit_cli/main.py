@@ -27,6 +27,7 @@ COMMANDS: Dict[str, Tuple[str, str]] = {
     'bag2rrd': ('knit_bridge.bag2rrd:cli', 'convert a recorded bag to a Rerun .rrd file'),
     'render': ('knit_geometry.render:main', 'render tyings\' rest states to PNG: knit render OUT_DIR [TYING...]'),
     'check': ('knit_cli.check', 'what the twin will do with a program: rows, loops, warnings, rest-state size, sim cost'),
+    'bench': ('knit_bench.cli:main', 'benchmarks: knit bench accuracy|perf|effects|latency [--quick] -> docs/bench/'),
 }
 
 ENTRY_POINT_GROUP = 'knit_cli.commands'
