@@ -13,9 +13,10 @@ The step minimizes the incremental potential
   eta |dx_k| <= rtol |x - q0| + atol (mass-weighted RMS, m). Relative to what the step moves, so a scene that sags
   10 um and one that sags 10 cm are judged alike; atol is the round-off floor of the positions.
 - Refresh (fallback 1): when theta > slow_ratio, theta >= 1, the predicted error after the remaining iterations
-  (eta |dx| theta^k) misses the tolerance, or the line search fails, the Hessian is reassembled
-  at the current iterate and refactored (once per attempt); refresh="always" does it every iteration (full Newton),
-  "never" keeps the first factor.
+  (eta |dx| theta^k) misses the tolerance, or the line search fails, the Hessian is reassembled at the current
+  iterate and refactored (a struggling step turns into full Newton; a line search that fails right after a refresh
+  ends the attempt); refresh="always" does it every iteration, "never" keeps the first factor. At most
+  2 max_newton iterations per attempt.
 - Failure (fallback 2): the attempt returns a reason; the caller (Simulator) halves dt.
 """
 from __future__ import annotations
@@ -166,7 +167,8 @@ def minimize(model, data: SolverData, ctx, xhat, q0, c, report: NewtonReport):
         return kin + h2 * P, Md - h2 * F, parts, noise
 
     kkt = data.kkt_for(ctx.h_e, q0, ctx)
-    refreshed = False
+    refreshed = False            # the factor was rebuilt at the current iterate (no new information until it moves)
+    budget_total = 2 * opt.max_newton
     always = opt.refresh == "always"
 
     # iteration 1: the SQP step from the (infeasible) predictor, constraint correction included (one solve)
@@ -192,7 +194,7 @@ def minimize(model, data: SolverData, ctx, xhat, q0, c, report: NewtonReport):
         # one iteration is enough only when its whole correction is within the tolerance (theta unknown yet)
         if prev <= opt.rtol * norm(x - q0) + atol:
             return x, parts
-    while report.iterations < opt.max_newton + (opt.max_newton if refreshed else 0):
+    while report.iterations < budget_total:
         if always and report.iterations > 0:
             kkt = data.refresh(ctx.h_e, x, ctx)
         dx = kkt.solve(r)
@@ -226,6 +228,7 @@ def minimize(model, data: SolverData, ctx, xhat, q0, c, report: NewtonReport):
             report.refreshes += 1
             prev = None
             continue
+        refreshed = False
         x, phi, r, parts, noise = xn, phin, rn, partsn, noisen
         report.iterations += 1
         data.counters["newton_iterations"] += 1
@@ -241,11 +244,12 @@ def minimize(model, data: SolverData, ctx, xhat, q0, c, report: NewtonReport):
         if theta < 1:
             if eta * moved <= opt.rtol * norm(x - q0) + atol:
                 return x, parts
-        budget = opt.max_newton * (2 if refreshed else 1) - report.iterations
-        hopeless = theta < 1 and eta * moved * theta ** max(budget, 0) > opt.rtol * norm(x - q0) + atol
-        if (theta >= 1 or theta > opt.slow_ratio or hopeless) and not refreshed and opt.refresh == "slow":
+        hopeless = theta < 1 and eta * moved * theta ** max(opt.max_newton - report.iterations, 0) > \
+            opt.rtol * norm(x - q0) + atol
+        if (theta >= 1 or theta > opt.slow_ratio or hopeless) and opt.refresh == "slow":
             kkt, refreshed = data.refresh(ctx.h_e, x, ctx), True
             report.refreshes += 1
             prev = None
-    report.reason = f"Newton did not converge in {report.iterations} iterations (last increment {prev:.2e} m)"
+    last = report.increments[-1] if report.increments else float("nan")
+    report.reason = f"Newton did not converge in {report.iterations} iterations (last increment {last:.2e} m)"
     return None, None
