@@ -1,4 +1,8 @@
-"""Rest-state node: latched topology -> latched rest state (yarns + bindings) and a MarkerArray of the yarns."""
+"""Rest-state node: latched topology -> latched rest state (yarns + bindings) and a MarkerArray of the yarns.
+
+The build runs on a worker thread (knit_ros.latest): the topology callback returns at once, and a newer
+topology supersedes one still waiting or being built (latest wins), so a flood of edits queues no work.
+"""
 from __future__ import annotations
 
 import dataclasses
@@ -10,6 +14,7 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from knit_interfaces.msg import RestState as RestStateMsg
 from knit_interfaces.msg import Topology as TopologyMsg
+from knit_ros.latest import LatestWorker
 from knit_ros.msgconv import arrays, fill
 from knit_ros.node import StatusReporter, run
 from knit_ros.qos import LATCHED, MARKERS, REST_STATE, TOPOLOGY
@@ -36,6 +41,7 @@ class RestStateNode(Node):
         self.pub = self.create_publisher(RestStateMsg, REST_STATE, LATCHED)
         self.markers = self.create_publisher(MarkerArray, MARKERS, LATCHED)
         self.generation = 0
+        self.worker = LatestWorker("rest-state-build")
         self.create_subscription(TopologyMsg, TOPOLOGY, self._on_topology, LATCHED)
 
     def _params(self) -> GeometryParams:
@@ -43,26 +49,37 @@ class RestStateNode(Node):
         return GeometryParams(**values)
 
     def _on_topology(self, msg: TopologyMsg):
-        try:
-            fields = arrays(msg)
-            topo = convert.from_fields(fields)
-            rest = build_rest_state(topo, self._params())
-            out = fill(RestStateMsg(), to_fields(rest))
-        except Exception as exc:  # noqa: BLE001 - any failure keeps the last good rest state
+        params = self._params()  # read on the executor thread; the build gets a snapshot
+        self.worker.submit(lambda: self._build(msg, params), lambda out, exc: self._done(msg, out, exc))
+
+    @staticmethod
+    def _build(msg: TopologyMsg, params: GeometryParams):
+        topo = convert.from_fields(arrays(msg))
+        out = fill(RestStateMsg(), to_fields(build_rest_state(topo, params)))
+        return out, yarn_markers(out, None)
+
+    def _done(self, msg: TopologyMsg, result, exc):
+        if exc is not None:  # any failure keeps the last good rest state
             self.status.error(getattr(exc, "code", "rest_state_failed"),
                               f"topology {msg.generation} from {msg.source}: {exc}",
                               source=msg.source, generation=self.generation)
             return
+        out, markers = result
         self.generation += 1
         out.generation = self.generation
         out.topology_generation = msg.generation
-        out.header.stamp = self.get_clock().now().to_msg()
+        out.header.stamp = stamp = self.get_clock().now().to_msg()
+        for m in markers.markers:
+            m.header.stamp = stamp
         self.pub.publish(out)
-        self.markers.publish(yarn_markers(out, self.get_clock().now().to_msg()))
+        self.markers.publish(markers)
         n_pts = len(out.yarns.points) // 3
         self.status.ok(f"rest state {self.generation}: {len(out.yarns.point_offsets) - 1} yarns, {n_pts} control "
                        f"points, {len(out.bindings.row_offsets) - 1 if len(out.bindings.row_offsets) else 0} "
                        f"binding constraints (topology {msg.generation})", generation=self.generation)
+
+    def close(self):
+        self.worker.close()
 
 
 def yarn_markers(rest: RestStateMsg, stamp, per_segment: int = 4) -> MarkerArray:
@@ -77,7 +94,8 @@ def yarn_markers(rest: RestStateMsg, stamp, per_segment: int = 4) -> MarkerArray
         poly = catmull_rom(float(tension[i])).sample(pts[offs[i]:offs[i + 1]], per_segment)
         m = Marker(type=Marker.LINE_STRIP, action=Marker.ADD, id=i, ns="yarns")
         m.header.frame_id = "fabric"
-        m.header.stamp = stamp
+        if stamp is not None:
+            m.header.stamp = stamp
         m.scale.x = 2.0 * float(radius[i])
         hue = (i * 0.618034) % 1.0
         m.color.r, m.color.g, m.color.b, m.color.a = 0.5 + 0.5 * np.cos(6.283 * hue), 0.5 + 0.5 * np.cos(

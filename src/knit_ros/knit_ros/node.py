@@ -8,15 +8,17 @@ from rclpy.executors import ExternalShutdownException
 
 from knit_interfaces.msg import Status
 
-from .qos import LATCHED, STATUS
+from .qos import STATUS, STATUS_QOS
 
 
 class StatusReporter:
-    """Publishes a node's verdicts on the shared latched status topic and logs them."""
+    """Publishes a node's verdicts on the shared status topic (latched with a history) and logs them.
+
+    Thread-safe: a node's worker thread may report while its executor does too."""
 
     def __init__(self, node):
         self._node = node
-        self._pub = node.create_publisher(Status, STATUS, LATCHED)
+        self._pub = node.create_publisher(Status, STATUS, STATUS_QOS)
         self.last: Status | None = None
 
     def report(self, level: int, code: str, message: str, *, source: str = "", line: int = 0, column: int = 0,

@@ -70,6 +70,7 @@ class RestInput:
               ("stitch_yarn", "stitch_row", "stitch_segment_begin", "stitch_segment_end")}
         if len({v.size for v in st.values()}) > 1:
             raise ModelError("rest state: stitch_* arrays differ in length")
+        _check_bindings(f.get("bindings") or {}, pts.shape[0])  # a bad array is a bad rest state, not a bad scene
         return cls(int(f.get("generation", 0)), offs, pts, bindings=dict(f.get("bindings") or {}), **per_yarn, **st)
 
     def select(self, selector) -> np.ndarray:
@@ -98,6 +99,34 @@ class RestInput:
         base = self.point_offsets[self.stitch_yarn[k]]
         a, b = base + self.stitch_segment_begin[k], base + self.stitch_segment_end[k] + 3
         return np.unique(np.concatenate([np.arange(s, e) for s, e in zip(a, b)]))
+
+
+# -- rest-state bindings check (issue 13): sparse rows of the Bindings message, vectorized -------------------------
+def _check_rows(b: dict, offsets: str, index: str, per_entry: tuple, per_row: tuple, n_points: int) -> None:
+    off = np.asarray(b.get(offsets, ()), dtype=np.int64)
+    idx = np.asarray(b.get(index, ()), dtype=np.int64)
+    if off.size == 0 and idx.size == 0:
+        return  # none (the scene decides whether the effect needs them)
+    if off.size < 1 or off[0] != 0 or off[-1] != idx.size or np.any(np.diff(off) < 0):
+        raise ModelError(f"rest state: bindings.{offsets} must start at 0, not decrease and end at "
+                         f"len(bindings.{index}) = {idx.size} (got {off[:4].tolist()}...{off[-2:].tolist()})")
+    bad = np.flatnonzero((idx < 0) | (idx >= n_points))
+    if bad.size:
+        raise ModelError(f"rest state: bindings.{index}[{bad[0]}] = {idx[bad[0]]} is not a control point "
+                         f"(0..{n_points - 1})")
+    for key, n, what in [(k, idx.size, index) for k in per_entry] + [(k, off.size - 1, "rows") for k in per_row]:
+        a = np.asarray(b.get(key, ()), dtype=float)
+        if a.size != n:
+            raise ModelError(f"rest state: bindings.{key} has {a.size} values, expected {n} (one per {what})")
+        if not np.isfinite(a).all():
+            raise ModelError(f"rest state: bindings.{key}[{int(np.flatnonzero(~np.isfinite(a))[0])}] is not finite")
+
+
+def _check_bindings(b: dict, n_points: int) -> None:
+    _check_rows(b, "row_offsets", "point_index", ("weight",), (), n_points)
+    _check_rows(b, "spring_offsets", "spring_point_index", ("spring_weight",),
+                ("spring_rest_length", "spring_stiffness"), n_points)
+# -- end rest-state bindings check ------------------------------------------------------------------------------
 
 
 def build_model(rest: RestInput, scene: Scene) -> tuple[Model, dict]:

@@ -10,6 +10,7 @@ from std_srvs.srv import SetBool, Trigger
 from knit_interfaces.msg import RestState, SimDiagnostics, YarnState
 from knit_interfaces.srv import SetPacing, StepN
 from knit_ros.msgconv import arrays, fill
+from knit_ros import limits
 from knit_ros.node import StatusReporter, run
 from knit_ros.qos import LATCHED, REST_STATE, SIM_DIAGNOSTICS, STREAM, YARN_STATE
 
@@ -23,6 +24,7 @@ class SimNode(Node):
         super().__init__("sim")
         self.declare_parameter("scene", "")               # scene file or built-in name ("" = embedded default)
         self.declare_parameter("real_time_factor", -1.0)  # overrides the scene's when >= 0 (0 = as fast as possible)
+        limits.declare(self, limits.SIM)  # size budgets of a rest state (README "Limits")
         self.status = StatusReporter(self)
         self._last_rest = None  # message fields of the last good rest state (rebuilt on a scene change)
         self.scene = load_scene(None)  # the embedded default until the `scene` parameter names a good one
@@ -76,6 +78,10 @@ class SimNode(Node):
     def _on_rest(self, msg: RestState):
         try:
             t0 = time.perf_counter()
+            # -- size check (issue 13): counted from the sequence lengths, before any array is read --
+            limits.check_all(limits.rest_state_counts(msg), limits.SIM, limits.values(self, limits.SIM),
+                             node=self.get_name(), where="rest state")
+            # -- end size check --
             fields = arrays(msg)
             carried = self.runner.load_rest(fields)
             self._last_rest = fields

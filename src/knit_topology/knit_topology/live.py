@@ -44,6 +44,26 @@ class PatternSource:
         return Outcome(True, topo, None, self.text)
 
 
+    def load_file(self, path: str, load_file, *, force: bool = False) -> Outcome | None:
+        """Parse a pattern file with ``load_file(path)`` (knit_topology.library.load_file: its size limit and
+        extension map); None when the file's bytes equal the last good input's."""
+        try:
+            topo = load_file(path)
+            with open(path, "rb") as f:  # the text the message carries; load_file bounded its size
+                raw = f.read()
+        except Exception as exc:  # noqa: BLE001 - as in load()
+            self._digest = None
+            return Outcome(False, None, exc)
+        digest = hashlib.sha256(raw).hexdigest()
+        if digest == self._digest and not force:
+            return None
+        self._digest = digest
+        self.topology = topo
+        self.text = raw.decode("utf-8", errors="replace")
+        self.generation += 1
+        return Outcome(True, topo, None, self.text)
+
+
 class FileWatch:
     """Cheap change detection by (mtime_ns, size, inode): a stat per poll, no extra dependency."""
 

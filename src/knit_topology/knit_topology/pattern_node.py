@@ -1,22 +1,24 @@
-"""Pattern node: pattern file or named tying -> latched knit topology; live edits; errors on /knit/status."""
+"""Pattern node: pattern file or named tying -> latched knit topology; live edits; errors on /knit/status.
+
+Parsing runs on a worker thread (knit_ros.latest): callbacks return at once, and a newer input (file save,
+text message, service call) supersedes one still waiting, so a flood of edits queues no work.
+"""
 from __future__ import annotations
 
-import os
-
 from rclpy.node import Node
+from rclpy.task import Future
 from std_msgs.msg import String
 
 from knit_interfaces.msg import Topology as TopologyMsg
 from knit_interfaces.srv import LoadPattern
+from knit_ros.latest import LatestWorker
 from knit_ros.msgconv import fill
 from knit_ros.node import StatusReporter, run
 from knit_ros.qos import LATCHED, PATTERN_TEXT, TOPOLOGY
 
-from . import convert, load_named, parse
+from . import convert, load_file, load_named, parse
 from .errors import PatternError
 from .live import FileWatch, PatternSource
-
-MAX_FILE_BYTES = 1 << 20
 
 
 class PatternNode(Node):
@@ -28,6 +30,7 @@ class PatternNode(Node):
         self.status = StatusReporter(self)
         self.pub = self.create_publisher(TopologyMsg, TOPOLOGY, LATCHED)
         self.source = PatternSource(lambda raw, fmt, src: parse(raw, format=fmt, source=src))
+        self.worker = LatestWorker("pattern-parse")   # the only thread that touches self.source
         self.create_subscription(String, PATTERN_TEXT, self._on_text, 10)
         self.create_service(LoadPattern, "~/load_pattern", self._on_service)
 
@@ -38,46 +41,55 @@ class PatternNode(Node):
             self._poll()
         else:
             name = self.get_parameter("tying").value
-            try:
-                self._publish(load_named(name), f"<tying:{name}>", _named_text(name))
-            except (PatternError, KeyError, ValueError) as exc:
-                self.status.error(getattr(exc, "code", "unknown_tying"), str(exc), source=name)
+            self.worker.submit(lambda: (load_named(name), _named_text(name)),
+                               lambda res, exc: self._named_done(name, res, exc))
 
+    # -- callbacks: submit and return ---------------------------------------------------------------------------
     def _poll(self):
-        if not self.watch.changed():
-            return
-        path = self.watch.path
-        try:
-            size = os.path.getsize(path)
-            if size > MAX_FILE_BYTES:
-                raise PatternError(f"{path}: file is {size} bytes, over the {MAX_FILE_BYTES}-byte limit",
-                                   code="file_too_large", source=path)
-            with open(path, "rb") as f:
-                data = f.read()
-        except PatternError as exc:
-            self._report(exc, path)
-            return
-        except OSError as exc:
-            self.status.error("file_unreadable", f"{path}: {exc}", source=path, generation=self.source.generation)
-            return
-        fmt = "knitout" if path.endswith(".k") else ("alphabet" if path.endswith(".knit") else None)
-        self._handle(self.source.load(data, path, fmt), path)
+        if self.watch.changed():
+            path = self.watch.path
+            self.worker.submit(lambda: self.source.load_file(path, load_file),
+                               lambda out, exc: self._handle(out, path, exc))
 
     def _on_text(self, msg: String):
-        self._handle(self.source.load(msg.data, PATTERN_TEXT), PATTERN_TEXT)
+        data = msg.data
+        self.worker.submit(lambda: self.source.load(data, PATTERN_TEXT),
+                           lambda out, exc: self._handle(out, PATTERN_TEXT, exc))
 
-    def _on_service(self, req, resp):
-        outcome = self.source.load(req.text, "<service>", req.format or None, force=True)
-        self._handle(outcome, "<service>")
-        resp.success = outcome.ok
-        resp.message = "ok" if outcome.ok else str(outcome.error)
+    async def _on_service(self, req, resp):
+        # The executor serves other callbacks while the worker parses; the reply awaits this request's result.
+        done = Future(executor=self.executor)
+        text, fmt = req.text, req.format or None
+
+        def finish(out, exc):
+            self._handle(out, "<service>", exc)
+            done.set_result((out, exc))
+
+        self.worker.submit(lambda: self.source.load(text, "<service>", fmt, force=True), finish,
+                           dropped=lambda: done.set_result((None, None)))
+        out, exc = await done
+        if out is None and exc is None:
+            resp.success, resp.message = False, "superseded by a newer pattern before it was published"
+        else:
+            resp.success = bool(exc is None and out.ok)
+            resp.message = "ok" if resp.success else str(exc or out.error)
         resp.generation = self.source.generation
         return resp
 
-    def _handle(self, outcome, source):
-        if outcome is None:
+    # -- results (worker thread) ---------------------------------------------------------------------------------
+    def _named_done(self, name, res, exc):
+        if exc is not None:
+            self.status.error(getattr(exc, "code", "unknown_tying"), str(exc), source=name)
             return
-        if outcome.ok:
+        topo, text = res
+        self._publish(topo, f"<tying:{name}>", text)
+
+    def _handle(self, outcome, source, exc=None):
+        if exc is not None:
+            self._report(exc, source)
+        elif outcome is None:
+            return
+        elif outcome.ok:
             self._publish(outcome.topology, source, outcome.text, counted=True)
         else:
             self._report(outcome.error, source)
@@ -98,6 +110,9 @@ class PatternNode(Node):
         self.pub.publish(msg)
         self.status.ok(f"topology {msg.generation}: {len(topo.loops)} loops, {len(topo.rows)} rows from {source}",
                        source=source, generation=msg.generation)
+
+    def close(self):
+        self.worker.close()
 
 
 def _named_text(name: str) -> str:
