@@ -27,8 +27,8 @@ _SCALARS = (bool, int, float, str)
 
 
 class RestStateNode(Node):
-    def __init__(self):
-        super().__init__("rest_state")
+    def __init__(self, **kwargs):  # kwargs: rclpy Node options (context=... in tests)
+        super().__init__("rest_state", **kwargs)
         # Every geometry parameter is a ROS parameter of the same name and unit (see GeometryParams).
         defaults = GeometryParams()
         self._param_names = []

@@ -22,8 +22,8 @@ from .live import FileWatch, PatternSource
 
 
 class PatternNode(Node):
-    def __init__(self):
-        super().__init__("pattern")
+    def __init__(self, **kwargs):  # kwargs: rclpy Node options (context=... in tests)
+        super().__init__("pattern", **kwargs)
         self.declare_parameter("pattern_file", "")
         self.declare_parameter("tying", "jersey20")   # named tying used when no file is given
         self.declare_parameter("poll_period", 0.02)   # s; file changes are seen within this period
@@ -59,6 +59,7 @@ class PatternNode(Node):
     async def _on_service(self, req, resp):
         # The executor serves other callbacks while the worker parses; the reply awaits this request's result.
         done = Future(executor=self.executor)
+        done.add_done_callback(lambda _f: None)  # set_result (worker thread) then wakes the executor to resume us
         text, fmt = req.text, req.format or None
 
         def finish(out, exc):

@@ -1,0 +1,147 @@
+"""Pattern and rest-state nodes: a long parse/build never blocks callbacks, and the newest input wins.
+
+The nodes run in this process (their own rclpy context and executor thread) so the parse/build can be held
+on an Event: the test does not depend on how fast the libraries are.
+"""
+import threading
+
+import pytest
+import rclpy
+from rcl_interfaces.srv import GetParameters
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from std_msgs.msg import String
+
+import knit_topology as kt
+from knit_geometry import rest_state_node
+from knit_interfaces.msg import RestState, Topology
+from knit_ros.msgconv import fill
+from knit_ros.qos import LATCHED, PATTERN_TEXT, REST_STATE, TOPOLOGY
+from knit_ros.testing import Probe
+from knit_topology import convert, pattern_node
+
+FLOOD = 40
+
+
+class InProcess:
+    """A node of this package spun by its own executor in a daemon thread."""
+
+    def __init__(self, node_class, **params):
+        self.context = Context()
+        rclpy.init(context=self.context)
+        from rclpy.parameter import Parameter
+        self.node = node_class(context=self.context,
+                               parameter_overrides=[Parameter(k, value=v) for k, v in params.items()])
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.thread = threading.Thread(target=self._spin, daemon=True)
+        self.thread.start()
+
+    def _spin(self):
+        while self.context.ok():
+            try:
+                self.executor.spin_once(timeout_sec=0.05)
+            except Exception:  # noqa: BLE001 - context shut down under us
+                break
+
+    def close(self):
+        self.node.close()
+        self.executor.shutdown(timeout_sec=1.0)
+        self.node.destroy_node()
+        rclpy.try_shutdown(context=self.context)
+        self.thread.join(timeout=5.0)
+
+
+def _params_reply(probe, node_name):
+    """The node's get_parameters service answers: its executor is free."""
+    client = probe.node.create_client(GetParameters, f"/{node_name}/get_parameters")
+    probe.wait_for(client.service_is_ready, 30, "get_parameters service")
+    future = client.call_async(GetParameters.Request(names=["use_sim_time"]))
+    probe.wait_for(future.done, 10, f"{node_name} answering while its worker is busy")
+    return future.result()
+
+
+@pytest.fixture
+def gate():
+    ev = threading.Event()
+    yield ev
+    ev.set()  # never leave a worker blocked
+
+
+def test_pattern_node_parses_off_the_executor_and_the_newest_text_wins(ros, gate):
+    node = InProcess(pattern_node.PatternNode, tying="jersey")
+    probe = Probe()
+    try:
+        probe.subscribe(Topology, TOPOLOGY, LATCHED)
+        probe.wait_for(lambda: probe.messages(TOPOLOGY), 30, "the named tying's topology")
+        parsed, real = [], node.node.source._parse
+
+        def slow_parse(raw, fmt, src):
+            parsed.append(raw)
+            if len(parsed) == 1:
+                assert gate.wait(60)
+            return real(raw, fmt, src)
+        node.node.source._parse = slow_parse
+
+        pub = probe.node.create_publisher(String, PATTERN_TEXT, FLOOD + 10)
+        probe.wait_for(lambda: pub.get_subscription_count() > 0, 10, "pattern node subscribing text")
+        pub.publish(String(data="gg\ngg\n"))
+        probe.wait_for(lambda: parsed, 10, "the first parse to start")
+        texts = ["g" * (k % 7 + 1) + "\n" + "g" * (k % 7 + 1) + "\n" + "g" * (k // 7 + 1) + "\n"
+                 for k in range(FLOOD)]
+        texts[-1] = "ggg\nggg\nggg\nggg\n"  # the newest: 3 needles x 4 rows
+        for t in texts:
+            pub.publish(String(data=t))
+        assert _params_reply(probe, "pattern").values  # callbacks run while the parse is held
+        probe.wait_for(lambda: node.node.worker._pending is not None, 10, "the flood to reach the node")
+        gate.set()
+        last = probe.wait_for(lambda: [m for m in probe.messages(TOPOLOGY) if m.pattern_text == texts[-1]], 30,
+                              "the newest text's topology")[-1]
+        assert len(last.loop_row) == 12
+        assert node.node.worker.wait_idle(30)
+        # Only the held parse and the newest text were parsed; the held one's result was overtaken.
+        assert [p.decode() for p in parsed] == ["gg\ngg\n", texts[-1]]
+        assert [m.pattern_text for m in probe.messages(TOPOLOGY)][1:] == [texts[-1]]
+    finally:
+        gate.set()
+        probe.close()
+        node.close()
+
+
+def test_rest_state_node_builds_off_the_executor_and_the_newest_topology_wins(ros, gate, monkeypatch):
+    built, real = [], rest_state_node.build_rest_state
+
+    def slow_build(topo, params):
+        built.append(len(topo.loops))
+        if len(built) == 1:
+            assert gate.wait(60)
+        return real(topo, params)
+    monkeypatch.setattr(rest_state_node, "build_rest_state", slow_build)
+    node = InProcess(rest_state_node.RestStateNode)
+    probe = Probe()
+    try:
+        probe.subscribe(RestState, REST_STATE, LATCHED)
+        pub = probe.node.create_publisher(Topology, TOPOLOGY, LATCHED)
+        probe.wait_for(lambda: pub.get_subscription_count() > 0, 10, "rest node subscribing topology")
+
+        def topo_msg(needles, rows, gen):
+            msg = fill(Topology(), convert.to_fields(kt.parse(("g" * needles + "\n") * rows)))
+            msg.generation = gen
+            return msg
+        pub.publish(topo_msg(2, 2, 1))
+        probe.wait_for(lambda: built, 10, "the first build to start")
+        for k in range(FLOOD):
+            pub.publish(topo_msg(2 + k % 5, 2 + k // 5, 2 + k))
+        newest = 1 + FLOOD
+        assert _params_reply(probe, "rest_state").values
+        gate.set()
+        got = probe.wait_for(lambda: [m for m in probe.messages(REST_STATE) if m.topology_generation == newest], 60,
+                             "the newest topology's rest state")
+        assert node.node.worker.wait_idle(30)
+        assert [m.topology_generation for m in probe.messages(REST_STATE)] == [newest] and got
+        assert len(built) < FLOOD  # most of the flood was superseded before it was built
+        assert built[0] == 4 and built[-1] == (2 + (FLOOD - 1) % 5) * (2 + (FLOOD - 1) // 5)
+    finally:
+        gate.set()
+        probe.close()
+        node.close()
