@@ -1,7 +1,8 @@
 """Recover a bag whose recorder was SIGKILLed (MCAP without summary/footer, no metadata.yaml).
 
-    python -m knit_bridge.bag_recover bags/<name>            # in place; keeps <file>.mcap.broken
-    python -m knit_bridge.bag_recover bags/<name> -o bags/fixed
+    knit bag-recover bags/<name>            # in place; keeps <file>.mcap.broken
+    knit bag-recover bags/<name> -o bags/fixed
+    (also: python -m knit_bridge.bag_recover ...)
 
 It streams the damaged file record by record (mcap StreamReader, no summary needed), stops at the
 first truncated/garbled record, and rewrites every complete message (same channels, schemas, QoS

@@ -123,12 +123,19 @@ class TopicInfo:
 
 
 def metadata_dict(topics: list[TopicInfo], relative_path: str, start_ns: int, end_ns: int,
-                  ros_distro: str = 'jazzy', custom_data: dict | None = None) -> dict:
-    """The rosbag2_bagfile_information mapping (v9) for one MCAP file."""
+                  ros_distro: str = 'jazzy', custom_data: dict | None = None, files: list | None = None) -> dict:
+    """The rosbag2_bagfile_information mapping (v9) for one MCAP file, or for every file of a split bag
+    (``files``: dicts with path, start_ns, end_ns, message_count, in order)."""
     count = sum(t.message_count for t in topics)
     if count == 0:
         start_ns = end_ns = 0
     duration = max(0, int(end_ns) - int(start_ns))
+    if files is None:
+        files = [{'path': relative_path, 'start_ns': start_ns, 'end_ns': end_ns, 'message_count': count}]
+    file_entries = [{'path': f['path'], 'starting_time': {'nanoseconds_since_epoch': int(f['start_ns'] or 0)},
+                     'duration': {'nanoseconds': max(0, int(f['end_ns']) - int(f['start_ns'] or 0))
+                                  if f['message_count'] else 0},
+                     'message_count': int(f['message_count'])} for f in files]
     return {'rosbag2_bagfile_information': {
         'version': METADATA_VERSION,
         'storage_identifier': 'mcap',
@@ -145,9 +152,8 @@ def metadata_dict(topics: list[TopicInfo], relative_path: str, start_ns: int, en
         } for t in topics],
         'compression_format': '',
         'compression_mode': '',
-        'relative_file_paths': [relative_path],
-        'files': [{'path': relative_path, 'starting_time': {'nanoseconds_since_epoch': int(start_ns)},
-                   'duration': {'nanoseconds': duration}, 'message_count': int(count)}],
+        'relative_file_paths': [f['path'] for f in file_entries],
+        'files': file_entries,
         'custom_data': dict(custom_data or {}),
         'ros_distro': ros_distro,
     }}

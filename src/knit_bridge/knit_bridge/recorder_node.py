@@ -2,12 +2,15 @@
 
     python -m knit_bridge.recorder_node --ros-args -p bag_dir:=bags/run1 [-p topics:="['/knit/yarn_state']"]
         [-p topic_regex:='^/knit/'] [-p flush_period:=1.0] [-p chunk_size:=262144]
+        [-p max_bag_size:=0] [-p max_bag_duration:=0.0] [-p max_message_bytes:=268435456]
 
 Topics are discovered every ``discovery_period`` s; a topic is subscribed once it has a publisher,
 with the QoS rosbag2 would request (reliable / transient_local only if every publisher offers it),
 so latched topics published before the recorder started are still recorded. SIGINT/SIGTERM close
 the bag (summary, footer, metadata.yaml). See bag_writer.py for the flush policy and
-bag_recover.py for recovering a SIGKILLed bag.
+bag_recover.py for recovering a SIGKILLed bag. max_bag_size (bytes) / max_bag_duration (s) split the bag
+into several files as `ros2 bag record` does (0 = one file); a message over max_message_bytes is not
+written and gets an ERROR on /knit/status (at most one per topic per second).
 """
 from __future__ import annotations
 
@@ -18,7 +21,10 @@ from datetime import datetime, timezone
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from knit_ros.node import run
+from knit_interfaces.msg import Status
+
+from knit_ros import limits
+from knit_ros.node import StatusReporter, run
 
 from . import bagformat, msgdefs
 from .bag_writer import BagWriter
@@ -62,13 +68,21 @@ class RecorderNode(Node):
         self.declare_parameter('chunk_size', 256 * 1024)
         self.declare_parameter('discovery_period', 0.25)
         self.declare_parameter('qos_depth', 100)
+        self.declare_parameter('max_bag_size', 0)        # bytes per file before a split; 0 = no split
+        self.declare_parameter('max_bag_duration', 0.0)  # s per file before a split; 0 = no split
+        limits.declare(self, limits.RECORDER)
+        self.status = StatusReporter(self)
+        self._max_bytes = limits.values(self, limits.RECORDER)
+        self._refused: dict[str, float] = {}
         p = self.get_parameter
         self.topics = [t for t in p('topics').value if t]
         self.regex = p('topic_regex').value
         if self.regex:
             re.compile(self.regex)
         self.depth = int(p('qos_depth').value)
-        self.writer = BagWriter(p('bag_dir').value, chunk_size=int(p('chunk_size').value))
+        self.writer = BagWriter(p('bag_dir').value, chunk_size=int(p('chunk_size').value),
+                                max_bag_size=int(p('max_bag_size').value),
+                                max_bag_duration=float(p('max_bag_duration').value))
         self.subs = {}
         self._skipped = set()
         self.create_timer(float(p('discovery_period').value), self.discover)
@@ -114,6 +128,15 @@ class RecorderNode(Node):
         recv = int(info.get('received_timestamp', 0)) if isinstance(info, dict) else 0
         sent = int(info.get('source_timestamp', 0)) if isinstance(info, dict) else 0
         recv = recv or time.time_ns()
+        try:
+            limits.RECORDER['bytes'].check(len(data), self._max_bytes['max_message_bytes'], node=self.get_name(),
+                                           where=f'{topic}: message')
+        except limits.LimitExceeded as exc:
+            now = time.monotonic()
+            if now - self._refused.get(topic, -1e9) >= 1.0:
+                self._refused[topic] = now
+                self.status.report(Status.ERROR, exc.code, f'not recorded: {exc}', source=topic)
+            return
         self.writer.write(topic, data, recv, sent or recv)
 
     def close(self):

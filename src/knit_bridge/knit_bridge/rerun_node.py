@@ -2,31 +2,29 @@
 
     python -m knit_bridge.rerun_node --ros-args -p viewer:=auto -p rrd_path:=out.rrd
         -p color_mode:=yarn|strain -p show_bindings:=true -p per_segment:=6 -p strain_range:=0.05
-        -p grpc_port:=9876 -p web_port:=9090
+        -p grpc_port:=9876 -p web_port:=9090 -p viewer_memory_limit:=256MiB -p max_yarn_rate:=0.0
+        -p max_control_points:=500000 -p max_yarns:=20000 -p max_bonding_points:=2000000
 
 viewer: auto (spawn if $DISPLAY else serve on 127.0.0.1 and print the URL), spawn, serve, none.
+grpc_port / web_port: 0 picks a free port; a port in use is an ERROR on /knit/status and the bridge then
+streams to no live viewer (the .rrd is still written), never into another graph's viewer.
 rrd_path: '' = no file. The .rrd gets its footer on SIGINT/SIGTERM (flush + disconnect in finally).
-Drawing is rrd_build.SceneLogger, the same code bag2rrd uses. Bad input is logged, shown in the
-viewer's status log and published on /knit/status; the node keeps running.
+max_yarn_rate: at most this many yarn states per simulated second are stored (0 = all): thins the .rrd and
+the viewer's memory. Drawing is rrd_build.SceneLogger, the same code bag2rrd uses. Bad or oversized input is
+logged, shown in the viewer's status log and published on /knit/status; the node keeps running.
 """
 from __future__ import annotations
 
-
+from knit_interfaces.msg import Status
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from knit_ros.node import run
+from knit_ros import limits
+from knit_ros.node import StatusReporter, run
+from knit_ros.qos import for_topic
 
 from . import rrd_build, rrd_sinks
 from .msgtypes import message_class
 
-LATCHED = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE,
-                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
-STREAM = QoSProfile(depth=10, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE,
-                    durability=DurabilityPolicy.VOLATILE)
-TOPIC_QOS = {rrd_build.TOPIC_TOPOLOGY: LATCHED, rrd_build.TOPIC_REST: LATCHED,
-             rrd_build.TOPIC_STATUS: LATCHED, rrd_build.TOPIC_YARN: STREAM,
-             rrd_build.TOPIC_DIAG: STREAM}
 NODE_NAME = 'knit_rerun_bridge'
 
 
@@ -40,27 +38,38 @@ class RerunBridgeNode(Node):
         d('show_bindings', True)
         d('per_segment', 6)
         d('strain_range', 0.05)
-        d('grpc_port', 9876)
-        d('web_port', 9090)
+        d('grpc_port', rrd_sinks.BASE_GRPC_PORT)
+        d('web_port', rrd_sinks.BASE_WEB_PORT)
+        d('viewer_memory_limit', '256MiB')   # the live viewer drops its oldest data beyond this ('' = rerun's)
+        d('max_yarn_rate', 0.0)              # 1/s of simulated time; 0 = store every yarn state
+        limits.declare(self, limits.BRIDGE)
         v = {n: self.get_parameter(n).value for n in
              ('viewer', 'rrd_path', 'color_mode', 'show_bindings', 'per_segment', 'strain_range',
-              'grpc_port', 'web_port')}
+              'grpc_port', 'web_port', 'viewer_memory_limit', 'max_yarn_rate')}
+        self.status = StatusReporter(self)
         self.rec = rrd_sinks.new_recording()
         self.logger = rrd_build.SceneLogger(self.rec, color_mode=v['color_mode'],
                                             show_bindings=v['show_bindings'],
                                             per_segment=int(v['per_segment']),
-                                            strain_range=float(v['strain_range']))
-        self.sinks = rrd_sinks.Sinks(self.rec, viewer=v['viewer'], rrd_path=v['rrd_path'],
-                                     grpc_port=int(v['grpc_port']), web_port=int(v['web_port']),
-                                     log=self.get_logger().info)
-        status_cls = message_class('knit_interfaces/msg/Status')
-        self._status_cls = status_cls
-        self.status_pub = self.create_publisher(status_cls, rrd_build.TOPIC_STATUS, LATCHED)
+                                            strain_range=float(v['strain_range']),
+                                            max_yarn_rate=float(v['max_yarn_rate']),
+                                            limits=limits.values(self, limits.BRIDGE), node=self.get_name())
+        try:
+            self.sinks = rrd_sinks.Sinks(self.rec, viewer=v['viewer'], rrd_path=v['rrd_path'],
+                                         grpc_port=int(v['grpc_port']), web_port=int(v['web_port']),
+                                         memory_limit=v['viewer_memory_limit'], log=self.get_logger().info)
+        except rrd_sinks.PortError as exc:
+            self.status.error(exc.code, f'{exc}; no live viewer, recording only to '
+                                        f"{v['rrd_path'] or 'nothing (rrd_path is empty)'}")
+            self.sinks = rrd_sinks.Sinks(self.rec, viewer='none', rrd_path=v['rrd_path'])
         self.subs = [
             self.create_subscription(message_class(rrd_build.TOPIC_TYPES[t]), t,
-                                     lambda msg, t=t: self.on_message(t, msg), TOPIC_QOS[t])
+                                     lambda msg, t=t: self.on_message(t, msg), for_topic(t))
             for t in rrd_build.VISUAL_TOPICS]
-        self.get_logger().info(f"rerun bridge: viewer={self.sinks.mode} rrd_path={v['rrd_path'] or '-'} "
+        ports = (f' grpc 127.0.0.1:{self.sinks.grpc_port}' + (f' web 127.0.0.1:{self.sinks.web_port}'
+                                                               if self.sinks.mode == 'serve' else '')
+                 if self.sinks.mode != 'none' else '')
+        self.get_logger().info(f"rerun bridge: viewer={self.sinks.mode}{ports} rrd_path={v['rrd_path'] or '-'} "
                                f"color_mode={v['color_mode']}")
 
     def on_message(self, topic, msg):
@@ -69,17 +78,11 @@ class RerunBridgeNode(Node):
         try:
             self.logger.log(topic, msg)
         except Exception as e:  # noqa: BLE001 - bad input must never kill the bridge
-            code = 'bad_input' if isinstance(e, rrd_build.InputError) else 'internal_error'
-            self.get_logger().error(f'{topic}: {e}')
+            code = getattr(e, 'code', 'bad_input') if isinstance(e, rrd_build.InputError) else 'internal_error'
             if topic != rrd_build.TOPIC_STATUS:
-                st = self._status_cls()
-                st.header.stamp = self.get_clock().now().to_msg()
-                st.node = self.get_name()
-                st.level = st.ERROR
-                st.code = code
-                st.message = str(e)
-                st.source = topic
-                self.status_pub.publish(st)
+                self.status.report(Status.ERROR, code, str(e), source=topic)
+            else:
+                self.get_logger().error(f'{topic}: {e}')
 
     def close(self):
         self.sinks.close()

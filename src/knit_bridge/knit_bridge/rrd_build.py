@@ -23,6 +23,7 @@ from __future__ import annotations
 import re
 
 import numpy as np
+from knit_ros import limits as budgets
 import pyarrow as pa
 import rerun as rr
 import rerun.blueprint as rrb
@@ -65,6 +66,14 @@ CR_B = np.array([[0, -1, 2, -1], [0, 0, 1, -1], [0, 1, -2, 1], [0, 0, -1, 1]], d
 
 class InputError(ValueError):
     """A message the bridge cannot draw; the text names topic, field and index."""
+
+    code = 'bad_input'
+
+
+class InputLimitError(InputError):
+    """A message over one of the bridge's size budgets (knit_ros.limits.BRIDGE); refused before any work."""
+
+    code = 'limit_exceeded'
 
 
 def _np(x, dtype) -> np.ndarray:
@@ -205,7 +214,18 @@ class SceneLogger:
     """Turns graph messages into Rerun rows. ``log(topic, msg)`` is the single entry point."""
 
     def __init__(self, rec: rr.RecordingStream, color_mode: str = 'yarn', show_bindings: bool = True,
-                 per_segment: int = 6, strain_range: float = 0.05):
+                 per_segment: int = 6, strain_range: float = 0.05, max_yarn_rate: float = 0.0,
+                 limits: dict | None = None, node: str = ''):
+        """max_yarn_rate: at most this many yarn states per simulated second are stored (0 = every one); a
+        state after a reset or of a new rest state is always stored. limits: values of the
+        knit_ros.limits.BRIDGE parameters (None = defaults); node: who enforces them (for the error text)."""
+        if not max_yarn_rate >= 0:
+            raise ValueError(f'max_yarn_rate must be >= 0 (1/s), got {max_yarn_rate!r}')
+        self.max_yarn_rate = float(max_yarn_rate)
+        self.limits = dict(limits or {})
+        self.node = node
+        self._last_yarn = None      # (rest generation, sim_time) of the last stored yarn state
+        self.skipped = 0            # yarn states thinned out by max_yarn_rate
         if color_mode not in ('yarn', 'strain'):
             raise ValueError(f"color_mode must be 'yarn' or 'strain', got {color_mode!r}")
         if per_segment < 1:
@@ -242,6 +262,12 @@ class SceneLogger:
             return
         self._static()
         try:
+            if topic in (TOPIC_REST, TOPIC_YARN):  # size budgets, from the sequence lengths only
+                try:
+                    budgets.check_all(budgets.yarn_counts(msg), budgets.BRIDGE, self.limits, node=self.node,
+                                      where=topic)
+                except budgets.LimitExceeded as e:
+                    raise InputLimitError(str(e)) from None
             handler(msg)
         except InputError as e:
             self.log_error(str(e))
@@ -313,6 +339,8 @@ class SceneLogger:
         where = f'{TOPIC_YARN} sim_time {msg.sim_time}'
         if not np.isfinite(msg.sim_time):
             raise InputError(f'{where}: sim_time is not finite')
+        if self._thinned(msg):
+            return
         geo = YarnGeometry(msg.yarns, where)
         self.frame += 1
         self.sim_time = float(msg.sim_time)
@@ -342,6 +370,17 @@ class SceneLogger:
             pos = geo.evaluate(start, yarn, u)
             self.rec.log('/world/contacts', rr.Points3D(
                 pos, radii=np.float32(0.5 * np.median(radius)), colors=np.uint32(CONTACT_COLOR)))
+
+    def _thinned(self, msg) -> bool:
+        """True when max_yarn_rate drops this state (too soon after the last stored one of the same model)."""
+        key = (int(getattr(msg, 'rest_generation', 0)), float(msg.sim_time))
+        last = self._last_yarn
+        if (self.max_yarn_rate > 0 and last is not None and key[0] == last[0]
+                and 0.0 <= key[1] - last[1] < 1.0 / self.max_yarn_rate - 1e-9):
+            self.skipped += 1
+            return True
+        self._last_yarn = key
+        return False
 
     def log_diagnostics(self, msg) -> None:
         where = f'{TOPIC_DIAG} sim_time {msg.sim_time}'

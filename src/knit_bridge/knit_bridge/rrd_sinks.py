@@ -2,15 +2,20 @@
 
 viewer modes
     auto   spawn a native viewer if $DISPLAY (or $WAYLAND_DISPLAY) is set, else serve
-    spawn  start `rerun --bind 127.0.0.1 --port P` (detached, it outlives the bridge) and stream to it;
-           if a viewer already listens on P, the bridge just connects to it
+    spawn  start `rerun --bind 127.0.0.1 --port P` (detached, it outlives the bridge) and stream to it
     serve  start `rerun --serve-web --bind 127.0.0.1 --port P --web-viewer-port W` (the SDK's own
            serve_grpc binds 0.0.0.0, so it is not used) and print the web and gRPC URLs
     none   no live viewer
 ``rrd_path`` non-empty adds a FileSink. close() flushes and disconnects, which writes the .rrd footer.
+
+Ports: a port something else listens on (another graph's viewer) is a PortError, never a connection to that
+viewer; port 0 picks a free one. The viewer runs in its own process group (a Ctrl-C to the graph reaches the
+bridge only, which flushes, disconnects and then stops its viewer: no transport errors) and dies with the
+bridge (PR_SET_PDEATHSIG) unless it is a detached `spawn` viewer.
 """
 from __future__ import annotations
 
+import ctypes
 import os
 import shutil
 import signal
@@ -22,8 +27,20 @@ from pathlib import Path
 import rerun as rr
 
 from . import rrd_build
+from .ports import BASE_GRPC_PORT, BASE_WEB_PORT, HOST, PortError, any_free_port, listening, port_free  # noqa: F401
 
 VIEWER_MODES = ('auto', 'spawn', 'serve', 'none')
+
+
+def _die_with_parent():
+    libc = ctypes.CDLL(None, use_errno=True)
+    parent = os.getpid()
+
+    def preexec():
+        libc.prctl(1, signal.SIGTERM, 0, 0, 0)  # PR_SET_PDEATHSIG
+        if os.getppid() != parent:
+            os._exit(1)
+    return preexec
 
 
 def rerun_executable() -> str:
@@ -68,36 +85,66 @@ class Sinks:
     """Opens a RecordingStream's sinks; ``urls`` lists what a user can connect to."""
 
     def __init__(self, rec: rr.RecordingStream, viewer: str = 'auto', rrd_path: str = '',
-                 grpc_port: int = 9876, web_port: int = 9090, log=print):
+                 grpc_port: int = BASE_GRPC_PORT, web_port: int = BASE_WEB_PORT, log=print,
+                 memory_limit: str = '', start_timeout: float = 20.0):
         self.rec = rec
         self.mode = resolve_mode(viewer)
         self.rrd_path = str(rrd_path or '')
         self.server: subprocess.Popen | None = None
         self.urls: list[str] = []
+        self.grpc_port, self.web_port = int(grpc_port), int(web_port)
         sinks = []
-        if self.rrd_path:
-            Path(self.rrd_path).parent.mkdir(parents=True, exist_ok=True)
-            sinks.append(rr.FileSink(self.rrd_path))
         if self.mode in ('spawn', 'serve'):
-            cmd = viewer_command(self.mode, grpc_port, web_port)
-            env = dict(os.environ)
-            env.setdefault('RERUN_ANALYTICS', '0')
-            # spawn: detached session so the viewer stays open after the bridge stops
-            self.server = subprocess.Popen(
-                cmd, env=env, stdin=subprocess.DEVNULL, start_new_session=(self.mode == 'spawn'),
-                stdout=subprocess.DEVNULL if self.mode == 'spawn' else None)
-            url = grpc_url(grpc_port)
+            self._start_viewer(memory_limit, start_timeout, log)  # raises PortError before any sink is set
+            url = grpc_url(self.grpc_port)
             sinks.append(rr.GrpcSink(url))
             if self.mode == 'serve':
-                self.urls = [f'http://127.0.0.1:{web_port}/?url={url}', url]
-                log(f'Rerun web viewer: http://127.0.0.1:{web_port}/?url={url}  '
+                self.urls = [f'http://{HOST}:{self.web_port}/?url={url}', url]
+                log(f'Rerun web viewer: http://{HOST}:{self.web_port}/?url={url}  '
                     f'(native viewer: rerun {url})')
             else:
                 self.urls = [url]
+        if self.rrd_path:
+            Path(self.rrd_path).parent.mkdir(parents=True, exist_ok=True)
+            sinks.insert(0, rr.FileSink(self.rrd_path))
         if sinks:
             rec.set_sinks(*sinks, default_blueprint=rrd_build.blueprint())
         else:
             rec.set_sinks()  # drop everything (no buffering in memory)
+
+    def _start_viewer(self, memory_limit: str, start_timeout: float, log) -> None:
+        ports = [('grpc_port', self.grpc_port)] + ([('web_port', self.web_port)] if self.mode == 'serve' else [])
+        for name, port in ports:
+            if port == 0:
+                port = any_free_port(avoid=(self.grpc_port, self.web_port))
+                setattr(self, name, port)
+            if not port_free(port):
+                raise PortError(f'viewer port {HOST}:{port} is in use (another graph\'s viewer?): not '
+                                f'streaming there. Set the bridge parameter `{name}` to a free port, or 0 to '
+                                f'pick one (knit up picks free ports unless a parameter file sets them)')
+        cmd = viewer_command(self.mode, self.grpc_port, self.web_port)
+        if memory_limit:
+            cmd += ['--server-memory-limit' if self.mode == 'serve' else '--memory-limit', str(memory_limit)]
+        env = dict(os.environ)
+        env.setdefault('RERUN_ANALYTICS', '0')
+        # Own process group: a Ctrl-C to the graph reaches the bridge, which stops the viewer after its last
+        # flush. serve: dies with the bridge; spawn: detached, the window stays open after the bridge stops.
+        self.server = subprocess.Popen(
+            cmd, env=env, stdin=subprocess.DEVNULL, start_new_session=True,
+            preexec_fn=_die_with_parent() if self.mode == 'serve' else None,
+            stdout=subprocess.DEVNULL if self.mode == 'spawn' else None)
+        deadline = time.monotonic() + start_timeout
+        while not listening(self.grpc_port):
+            if self.server.poll() is not None:
+                rc, self.server = self.server.returncode, None
+                raise PortError(f'the viewer (`{" ".join(cmd[1:])}`) exited with status {rc} before '
+                                f'listening on {HOST}:{self.grpc_port}; set the bridge parameter `grpc_port` '
+                                f'to a free port, or 0 to pick one')
+            if time.monotonic() > deadline:
+                log(f'viewer not listening on {HOST}:{self.grpc_port} after {start_timeout:g} s; streaming '
+                    f'to it when it is')
+                break
+            time.sleep(0.05)
 
     def close(self) -> None:
         try:

@@ -129,7 +129,7 @@ def test_recover_after_kill_keeps_flushed_messages(tmp_path):
     raw = w.path.read_bytes()[:size_flushed]
     (crashed / 'crashed_0.mcap').write_bytes(raw + b'\x06' + b'\xff' * 20)
     w.close()
-    with pytest.raises(ValueError, match='bag_recover'):
+    with pytest.raises(ValueError, match='knit bag-recover'):
         BagReader(crashed)
     assert rerun_cli('mcap', 'check', crashed / 'crashed_0.mcap').returncode != 0
     _, msgs, complete = salvage(crashed / 'crashed_0.mcap')

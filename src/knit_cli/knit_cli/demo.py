@@ -45,18 +45,36 @@ def run(args: argparse.Namespace) -> int:
         rc = up.run(up_args)
     finally:
         os.unlink(f.name)
-    print("\nknit demo produced:")
-    for path, what in ((rrd, "Rerun recording"), (bag, "MCAP bag (rosbag2 layout)")):
-        print(f"  {what:<26} {path}" + ("" if os.path.exists(path) else "  (missing!)"))
-    if os.path.exists(rrd) and not args.no_screenshot:
-        if _screenshot(rrd, png):
-            print(f"  {'screenshot':<26} {png}")
-    print("\nopen them with:")
-    print(f"  rerun {os.path.relpath(rrd)}              # the recording in the viewer")
-    print(f"  knit replay {os.path.relpath(bag)}        # republish the bag on ROS topics")
-    print(f"  knit bag2rrd {os.path.relpath(bag)} -o x.rrd")
-    ok = rc == 0 and os.path.exists(rrd) and os.path.exists(bag)
-    return 0 if ok else (rc or 1)
+    png_ok = os.path.exists(rrd) and not args.no_screenshot and _screenshot(rrd, png)
+    text, ok = report(rrd, bag, png if png_ok else None)
+    print(text)
+    return 0 if ok and rc == 0 else (rc or 1)
+
+
+def report(rrd: str, bag: str, png: str | None = None) -> tuple[str, bool]:
+    """What the demo produced, from what is on disk: a bag counts only when the recorder finalized it
+    (metadata.yaml written on a clean close); (text, every output ok)."""
+    bag_ok = os.path.isfile(os.path.join(bag, "metadata.yaml"))
+    rrd_ok = os.path.isfile(rrd)
+    lines = ["", "knit demo produced:" if (rrd_ok or bag_ok) else "knit demo produced nothing usable:"]
+    lines.append(f"  {'Rerun recording':<26} {rrd}" + ("" if rrd_ok else "  (missing!)"))
+    if bag_ok:
+        lines.append(f"  {'MCAP bag (rosbag2 layout)':<26} {bag}")
+    elif os.path.isdir(bag) and any(f.endswith(".mcap") for f in os.listdir(bag)):
+        lines.append(f"  {'MCAP bag':<26} {bag}  (NOT finalized: the recorder did not close it; "
+                     f"knit bag-recover {os.path.relpath(bag)} rebuilds what was flushed)")
+    else:
+        lines.append(f"  {'MCAP bag':<26} {bag}  (missing: the recorder wrote nothing)")
+    if png:
+        lines.append(f"  {'screenshot':<26} {png}")
+    if rrd_ok or bag_ok:
+        lines += ["", "open them with:"]
+    if rrd_ok:
+        lines.append(f"  rerun {os.path.relpath(rrd)}              # the recording in the viewer")
+    if bag_ok:
+        lines.append(f"  knit replay {os.path.relpath(bag)}        # republish the bag on ROS topics")
+        lines.append(f"  knit bag2rrd {os.path.relpath(bag)} -o x.rrd")
+    return "\n".join(lines), rrd_ok and bag_ok
 
 
 def _screenshot(rrd: str, png: str) -> bool:

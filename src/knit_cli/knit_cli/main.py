@@ -25,6 +25,7 @@ COMMANDS: Dict[str, Tuple[str, str]] = {
     'demo': ('knit_cli.demo', 'run a scene end to end for a bounded time; leave .rrd, bag, screenshot'),
     'replay': ('knit_bridge.replay:cli', 'republish a recorded bag with its original timing'),
     'bag2rrd': ('knit_bridge.bag2rrd:cli', 'convert a recorded bag to a Rerun .rrd file'),
+    'bag-recover': ('knit_bridge.bag_recover:cli', 'finalize a bag whose recorder was killed (no metadata.yaml)'),
     'render': ('knit_geometry.render:main', 'render tyings\' rest states to PNG: knit render OUT_DIR [TYING...]'),
 }
 

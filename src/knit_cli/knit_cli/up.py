@@ -38,6 +38,12 @@ graph files (--graph, to run another set of nodes):
 
   script paths are relative to the graph file; oneshot nodes may exit 0 without stopping the graph.
 
+viewer ports:
+  The rerun bridge's viewer listens on 127.0.0.1, gRPC port 9876 + ROS_DOMAIN_ID and web port
+  9090 + ROS_DOMAIN_ID, or free ports when those are taken, so graphs on different domains each get
+  their own viewer; knit up prints which. A parameter file may set them (rerun: grpc_port, web_port):
+  a port given there that is in use stops knit up before anything starts.
+
 environment:
   ROS_AUTOMATIC_DISCOVERY_RANGE defaults to LOCALHOST (set it to SUBNET to talk to other hosts);
   ROS_DOMAIN_ID is passed through unchanged.
@@ -97,16 +103,69 @@ def run(args: argparse.Namespace) -> int:
         except ValueError as exc:
             print(f'knit up: {exc}', file=sys.stderr)
             return 2
-        params_files = [scene_params] + params_files
+        try:
+            ports_params = _viewer_ports_file(nodes, params_files)
+        except ValueError as exc:
+            print(f'knit up: {exc}', file=sys.stderr)
+            os.unlink(scene_params)
+            return 2
+        params_files = [scene_params] + ([ports_params] if ports_params else []) + params_files
         scene = None
+    else:
+        ports_params = None
     specs = graph.build_specs(nodes, params_files, scene)
     supervisor = Supervisor(specs, sigint_timeout=args.sigint_timeout, sigterm_timeout=args.sigterm_timeout,
                             duration=args.duration)
     try:
         return supervisor.run()
     finally:
-        if scene_params:
-            os.unlink(scene_params)
+        for f in (scene_params, ports_params):
+            if f:
+                os.unlink(f)
+
+
+def _given_parameters(params_files, node: str) -> dict:
+    """What the parameter files set for ``node`` ('/**' first, the node's own entry wins; later files win)."""
+    import yaml
+
+    out = {}
+    for path in params_files:
+        with open(path) as f:
+            doc = yaml.safe_load(f) or {}
+        for key in ('/**', node, '/' + node):
+            out.update((doc.get(key) or {}).get('ros__parameters') or {})
+    return out
+
+
+def _viewer_ports_file(nodes, params_files):
+    """Pick the rerun viewer's ports for this graph (see --help); a parameter file with them; None without rerun."""
+    import tempfile
+
+    import yaml
+    from knit_bridge import ports
+
+    if 'rerun' not in {n.name for n in nodes}:
+        return None
+    given = _given_parameters(params_files, 'rerun')
+    domain = int(os.environ.get('ROS_DOMAIN_ID') or 0)
+    grpc, web = ports.pick_ports(domain)
+    chosen = {}
+    for name, picked in (('grpc_port', grpc), ('web_port', web)):
+        if name in given and int(given[name]) != 0:
+            if given[name] != 0 and not ports.port_free(int(given[name])) and given.get('viewer', 'auto') != 'none':
+                raise ValueError(f'rerun viewer port {ports.HOST}:{given[name]} ({name} in a parameter file) is in '
+                                 f'use, probably by another graph\'s viewer; choose another port or leave {name} '
+                                 f'out and knit up picks a free one')
+            chosen[name] = int(given[name])
+        else:
+            chosen[name] = picked
+    if given.get('viewer', 'auto') != 'none':
+        print(f"knit up: rerun viewer ports on {ports.HOST}: gRPC {chosen['grpc_port']}, web {chosen['web_port']} "
+              f'(ROS_DOMAIN_ID {domain})', flush=True)
+    with tempfile.NamedTemporaryFile('w', suffix='.yaml', prefix='knit-ports-', delete=False) as f:
+        yaml.safe_dump({'rerun': {'ros__parameters': {k: v for k, v in chosen.items() if k not in given
+                                                      or int(given[k]) != 0}}}, f)
+    return f.name
 
 
 def _scene_params_file(scene):

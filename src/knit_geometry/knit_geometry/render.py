@@ -139,28 +139,30 @@ def render_png(rest, path, rows=None, window_size: str = "1400x760", timeout: fl
     return path
 
 
-def _topologies(names):
+def main(argv=None) -> int:
+    import argparse
+
+    import knit_geometry as kg
     import knit_topology as kt
 
-    named = kt.named_tyings()
-    for n in names or named:
-        yield n, kt.load_named(n)
-
-
-def main(argv=None) -> int:
-    import knit_geometry as kg
-
-    argv = list(sys.argv[1:] if argv is None else argv)
-    if not argv:
-        print("usage: python -m knit_geometry.render OUT_DIR [tying names...]", file=sys.stderr)
-        return 2
-    out = Path(argv[0])
-    out.mkdir(parents=True, exist_ok=True)
-    for name, topo in _topologies(argv[1:]):
-        rest = kg.build_rest_state(topo, kg.GeometryParams())
-        png = render_png(rest, out / f"{name}.png")
-        png.with_suffix(".rrd").unlink(missing_ok=True)
-        print(f"{png} ({png.stat().st_size // 1024} KiB)")
+    ap = argparse.ArgumentParser(prog="knit render", description="Render the rest states of named tyings to PNG "
+                                 "(rerun viewer under Xvfb): OUT_DIR/<tying>.png.")
+    ap.add_argument("out_dir", metavar="OUT_DIR", help="directory for the PNGs (created if missing)")
+    ap.add_argument("tyings", nargs="*", metavar="TYING",
+                    help=f"named tyings (default: all of {', '.join(kt.named_tyings())})")
+    args = ap.parse_args(list(sys.argv[1:] if argv is None else argv))
+    out = Path(args.out_dir)
+    try:
+        topologies = [(n, kt.load_named(n)) for n in (args.tyings or kt.named_tyings())]  # names checked first
+        out.mkdir(parents=True, exist_ok=True)
+        for name, topo in topologies:
+            rest = kg.build_rest_state(topo, kg.GeometryParams())
+            png = render_png(rest, out / f"{name}.png")
+            png.with_suffix(".rrd").unlink(missing_ok=True)
+            print(f"{png} ({png.stat().st_size // 1024} KiB)")
+    except (kt.PatternError, OSError, RuntimeError, subprocess.SubprocessError) as exc:
+        print(f"knit render: {exc}", file=sys.stderr)
+        return 1
     return 0
 
 

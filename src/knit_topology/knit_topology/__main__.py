@@ -19,15 +19,23 @@ def summary(t) -> str:
 
 
 def main(argv=None) -> int:
-    args = sys.argv[1:] if argv is None else list(argv)
-    if not args:
-        print("usage: python -m knit_topology FILE... | --named [NAME...]", file=sys.stderr)
+    import argparse
+
+    ap = argparse.ArgumentParser(prog="python -m knit_topology",
+                                 description="Check pattern files (.knit alphabet, .k knitout, else detected): print "
+                                             "a summary of each topology, or the error naming line and column.")
+    ap.add_argument("files", nargs="*", metavar="FILE", help="pattern files (use ./--name for a file named --name)")
+    ap.add_argument("--named", nargs="*", metavar="NAME",
+                    help="check shipped tyings instead (all when no NAME is given)")
+    a = ap.parse_args(sys.argv[1:] if argv is None else list(argv))
+    if a.named is None and not a.files:
+        ap.print_usage(sys.stderr)
         return 2
     status = 0
-    if args[0] == "--named":
-        targets = [(load_named, n) for n in (args[1:] or named_tyings())]
+    if a.named is not None:
+        targets = [(load_named, n) for n in (a.named or named_tyings())]
     else:
-        targets = [(load_file, a) for a in args]
+        targets = [(load_file, f) for f in a.files]
     for fn, name in targets:
         try:
             print(summary(fn(name)))
