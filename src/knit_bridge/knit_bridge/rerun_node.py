@@ -17,6 +17,7 @@ from __future__ import annotations
 
 from knit_interfaces.msg import Status
 from rclpy.node import Node
+from rclpy.serialization import deserialize_message
 
 from knit_ros import limits
 from knit_ros.node import StatusReporter, run
@@ -62,15 +63,27 @@ class RerunBridgeNode(Node):
             self.status.error(exc.code, f'{exc}; no live viewer, recording only to '
                                         f"{v['rrd_path'] or 'nothing (rrd_path is empty)'}")
             self.sinks = rrd_sinks.Sinks(self.rec, viewer='none', rrd_path=v['rrd_path'])
+        self._limits = limits.values(self, limits.BRIDGE)
+        # Raw subscriptions: a message's serialized size is checked before it is deserialized.
         self.subs = [
             self.create_subscription(message_class(rrd_build.TOPIC_TYPES[t]), t,
-                                     lambda msg, t=t: self.on_message(t, msg), for_topic(t))
+                                     lambda data, t=t: self.on_raw(t, data), for_topic(t), raw=True)
             for t in rrd_build.VISUAL_TOPICS]
         ports = (f' grpc 127.0.0.1:{self.sinks.grpc_port}' + (f' web 127.0.0.1:{self.sinks.web_port}'
                                                                if self.sinks.mode == 'serve' else '')
                  if self.sinks.mode != 'none' else '')
         self.get_logger().info(f"rerun bridge: viewer={self.sinks.mode}{ports} rrd_path={v['rrd_path'] or '-'} "
                                f"color_mode={v['color_mode']}")
+
+    def on_raw(self, topic, data: bytes):
+        try:
+            limits.check_bytes(data, limits.BRIDGE, self._limits, node=self.get_name(), where=topic)
+            msg = deserialize_message(data, message_class(rrd_build.TOPIC_TYPES[topic]))
+        except Exception as exc:  # noqa: BLE001 - over budget, or bytes that are no such message
+            self.logger.log_error(f'{topic}: {exc}')
+            self.status.report(Status.ERROR, getattr(exc, 'code', 'bad_input'), str(exc), source=topic)
+            return
+        self.on_message(topic, msg)
 
     def on_message(self, topic, msg):
         if topic == rrd_build.TOPIC_STATUS and msg.node == self.get_name():

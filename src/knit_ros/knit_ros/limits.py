@@ -37,6 +37,12 @@ class Limit:
                 parameter=self.parameter, limit=limit, count=count)
 
 
+def check_bytes(data, limits: dict, values: dict | None = None, *, node: str = "", where: str = ""):
+    """Check a serialized message's size against ``limits['bytes']`` before it is deserialized; returns data."""
+    limits["bytes"].check(len(data), (values or {}).get(limits["bytes"].parameter), node=node, where=where)
+    return data
+
+
 def check_all(counts: dict, limits: dict, values: dict | None = None, *, node: str = "", where: str = "") -> None:
     """Check every ``counts[name]`` against ``limits[name]`` (a Limit) with the current ``values[name]``."""
     values = values or {}
@@ -60,6 +66,7 @@ def values(node, limits: dict) -> dict:
 # -- the budgets of the stages this package's nodes serve -------------------------------------------------------
 # DMS sim (model build): the default scene has 3,260 control points and 923 constraint rows.
 SIM = {
+    "bytes": Limit("max_message_bytes", 64 * 1024 * 1024, "bytes in one serialized rest state"),
     "points": Limit("max_control_points", 100_000, "control points"),
     "yarns": Limit("max_yarns", 10_000, "yarns"),
     "constraints": Limit("max_constraint_rows", 100_000, "binding constraint rows"),
@@ -67,6 +74,7 @@ SIM = {
 }
 # Rerun bridge: per message drawn.
 BRIDGE = {
+    "bytes": Limit("max_message_bytes", 128 * 1024 * 1024, "bytes in one serialized message"),
     "points": Limit("max_control_points", 500_000, "control points"),
     "yarns": Limit("max_yarns", 20_000, "yarns"),
     "bonding": Limit("max_bonding_points", 2_000_000, "bonding points"),

@@ -36,7 +36,7 @@ class SimNode(Node):
         self.pub_state = self.create_publisher(YarnState, YARN_STATE, STREAM)
         self.pub_diag = self.create_publisher(SimDiagnostics, SIM_DIAGNOSTICS, STREAM)
         self.pub_clock = self.create_publisher(Clock, "/clock", 10)
-        self.create_subscription(RestState, REST_STATE, self._on_rest, LATCHED)
+        self.create_subscription(RestState, REST_STATE, self._on_rest_raw, LATCHED, raw=True)  # size check first
         self.create_service(Trigger, "~/reset", self._srv_reset)
         self.create_service(SetBool, "~/pause", self._srv_pause)
         self.create_service(StepN, "~/step", self._srv_step)
@@ -75,6 +75,20 @@ class SimNode(Node):
         return SetParametersResult(successful=True)
 
     # -- inputs --------------------------------------------------------------------------------------------------
+    # -- size check (issue 13): the serialized size before deserializing, then the array sizes before any work --
+    def _on_rest_raw(self, data: bytes):
+        from rclpy.serialization import deserialize_message
+        try:
+            limits.check_bytes(data, limits.SIM, limits.values(self, limits.SIM), node=self.get_name(),
+                               where="rest state")
+            msg = deserialize_message(data, RestState)
+        except Exception as exc:  # noqa: BLE001 - over budget, or bytes that are no RestState
+            self.status.error(getattr(exc, "code", "bad_rest_state"), f"rest state refused: {exc}", source=REST_STATE,
+                              generation=self.runner.rest.generation if self.runner.rest else 0)
+            return
+        self._on_rest(msg)
+    # -- end size check --
+
     def _on_rest(self, msg: RestState):
         try:
             t0 = time.perf_counter()
