@@ -21,15 +21,18 @@ def add_view_args(ap: argparse.ArgumentParser) -> None:
                     help='strain mapped to full red/blue (dimensionless, default 0.05)')
     ap.add_argument('--no-bindings', action='store_true', help='do not draw bonding points and binding contacts')
     ap.add_argument('--per-segment', type=int, default=6, help='polyline samples per spline segment')
+    ap.add_argument('--max-yarn-rate', type=float, default=0.0, metavar='HZ',
+                    help='store at most this many yarn states per simulated second (default 0 = all)')
 
 
 def convert(bag, out, color_mode='yarn', show_bindings=True, per_segment=6, strain_range=0.05,
-            warn=None) -> dict:
+            warn=None, max_yarn_rate=0.0) -> dict:
     """Convert; returns {'messages': n, 'errors': n, 'counts': {topic: n}}."""
     reader = BagReader(bag)   # fails before any output file is created
     rec = rrd_sinks.new_recording()
     logger = rrd_build.SceneLogger(rec, color_mode=color_mode, show_bindings=show_bindings,
-                                   per_segment=per_segment, strain_range=strain_range)
+                                   per_segment=per_segment, strain_range=strain_range,
+                                   max_yarn_rate=max_yarn_rate)
     sinks = rrd_sinks.Sinks(rec, viewer='none', rrd_path=str(out))
     n = errors = 0
     try:
@@ -45,7 +48,7 @@ def convert(bag, out, color_mode='yarn', show_bindings=True, per_segment=6, stra
                         warn(f'{m.topic} @ {m.log_time}: {e}')
     finally:
         sinks.close()
-    return {'messages': n, 'errors': errors, 'counts': dict(logger.counts)}
+    return {'messages': n, 'errors': errors, 'counts': dict(logger.counts), 'thinned': logger.skipped}
 
 
 def cli(argv=None) -> int:
@@ -58,7 +61,7 @@ def cli(argv=None) -> int:
     t0 = time.perf_counter()
     try:
         r = convert(a.bag, a.output, a.color_mode, not a.no_bindings, a.per_segment, a.strain_range,
-                    warn=lambda s: print(f'bag2rrd: skipped {s}', file=sys.stderr))
+                    warn=lambda s: print(f'bag2rrd: skipped {s}', file=sys.stderr), max_yarn_rate=a.max_yarn_rate)
     except (OSError, ValueError, ImportError) as e:
         print(f'bag2rrd: {e}', file=sys.stderr)
         return 1

@@ -268,6 +268,8 @@ class SceneLogger:
                                       where=topic)
                 except budgets.LimitExceeded as e:
                     raise InputLimitError(str(e)) from None
+            if topic == TOPIC_YARN and self._thinned(msg):
+                return  # not stored, not counted
             handler(msg)
         except InputError as e:
             self.log_error(str(e))
@@ -339,8 +341,6 @@ class SceneLogger:
         where = f'{TOPIC_YARN} sim_time {msg.sim_time}'
         if not np.isfinite(msg.sim_time):
             raise InputError(f'{where}: sim_time is not finite')
-        if self._thinned(msg):
-            return
         geo = YarnGeometry(msg.yarns, where)
         self.frame += 1
         self.sim_time = float(msg.sim_time)
