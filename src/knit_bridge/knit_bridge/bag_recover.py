@@ -4,8 +4,8 @@
     knit bag-recover bags/<name> -o bags/fixed
     (also: python -m knit_bridge.bag_recover ...)
 
-It streams the damaged file record by record (mcap StreamReader, no summary needed), stops at the
-first truncated/garbled record, and rewrites every complete message (same channels, schemas, QoS
+It streams the damaged file (every file of a split bag, in order) record by record (mcap StreamReader, no
+summary needed), stops at the first truncated/garbled record, and rewrites every complete message (same channels, schemas, QoS
 metadata, times and bytes) into a finalized MCAP plus metadata.yaml. No rclpy, no ROS graph.
 """
 from __future__ import annotations
@@ -20,7 +20,7 @@ from mcap.records import Channel, Chunk, Message, Schema
 from mcap.stream_reader import StreamReader, breakup_chunk
 
 from . import bagformat
-from .bag_reader import mcap_path
+from .bag_reader import mcap_paths
 from .bag_writer import BagWriter
 
 
@@ -45,26 +45,35 @@ def salvage(path) -> tuple[list, list, bool]:
 
 
 def recover(bag, out=None) -> dict:
-    src = mcap_path(bag)
-    defs, msgs, complete = salvage(src)
-    schemas = {d.id: d for d in defs if isinstance(d, Schema)}
-    channels = {d.id: d for d in defs if isinstance(d, Channel)}
+    """Rewrite every complete message of the bag's file(s) (a split bag's files in order) into one finalized
+    MCAP plus metadata.yaml; in place (the originals kept as <file>.mcap.broken) or into a new directory."""
+    sources = mcap_paths(bag)
+    topics, msgs, complete = {}, [], True   # topic -> (schema, channel) of its first definition
+    for src in sources:
+        defs, file_msgs, ok = salvage(src)
+        complete &= ok
+        schemas = {d.id: d for d in defs if isinstance(d, Schema)}
+        channels = {d.id: d for d in defs if isinstance(d, Channel)}
+        for ch in channels.values():
+            topics.setdefault(ch.topic, (schemas[ch.schema_id], ch))
+        msgs += [(channels[m.channel_id].topic, m) for m in file_msgs]
+    src = sources[0]
     in_place = out is None
     bag_dir = Path(bag) if Path(bag).is_dir() else src.parent
     target = Path(out) if out else bag_dir.with_name(bag_dir.name + '.recovering')
     if target.exists():
         shutil.rmtree(target)
     w = BagWriter(target)
-    for ch in channels.values():
-        s = schemas[ch.schema_id]
-        w.add_topic(ch.topic, s.name, bagformat.parse_qos(ch.metadata.get('offered_qos_profiles', '')),
+    for topic, (s, ch) in topics.items():
+        w.add_topic(topic, s.name, bagformat.parse_qos(ch.metadata.get('offered_qos_profiles', '')),
                     type_hash=ch.metadata.get('topic_type_hash', ''), definition=s.data.decode())
-    for m in msgs:
-        w.write(channels[m.channel_id].topic, m.data, m.log_time, m.publish_time)
+    for topic, m in msgs:
+        w.write(topic, m.data, m.log_time, m.publish_time)
     w.close()
-    result = {'messages': len(msgs), 'channels': len(channels), 'truncated': not complete}
+    result = {'messages': len(msgs), 'channels': len(topics), 'truncated': not complete}
     if in_place:
-        os.replace(src, src.with_name(src.name + '.broken'))
+        for f in sources:
+            os.replace(f, f.with_name(f.name + '.broken'))
         shutil.move(str(w.path), str(src))
         new_meta = w.metadata_yaml().replace(w.file_name, src.name)
         (bag_dir / 'metadata.yaml').write_text(new_meta)

@@ -69,3 +69,19 @@ def test_split_by_duration(tmp_path):
 def test_split_options_are_checked(tmp_path):
     with pytest.raises(ValueError, match='max_bag_size'):
         BagWriter(tmp_path / 'x', max_bag_size=-1)
+
+
+def test_recover_a_split_bag_whose_recorder_was_killed(tmp_path):
+    from knit_bridge.bag_recover import recover
+    bag = tmp_path / 'killed'
+    w = BagWriter(bag, chunk_size=4 * 1024, max_bag_duration=0.05)
+    w.add_topic('/knit/yarn_state', 'knit_interfaces/msg/YarnState', [STREAM])
+    data = [serialize_message(synth.yarn_state(1, [20], 0.1 * i)) for i in range(12)]
+    for i, b in enumerate(data):
+        w.write('/knit/yarn_state', b, 1_000_000_000 + i * 10_000_000)
+    w.flush()  # then SIGKILL: the last file has no summary, there is no metadata.yaml
+    assert len(list(bag.glob('*.mcap'))) == 3 and not (bag / 'metadata.yaml').exists()
+    r = recover(bag)
+    assert r['messages'] == 12
+    with BagReader(bag) as rd:
+        assert [m.data for m in rd.messages()] == data
