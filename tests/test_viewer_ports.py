@@ -35,13 +35,15 @@ def serve_params(tmp_path):
 
 
 def test_two_graphs_side_by_side_each_get_their_own_viewer(ros, knit_up, ros_domain, spare_ros_domain, serve_params):
-    graphs = [knit_up('--only', 'rerun', '--params-file', serve_params, ROS_DOMAIN_ID=str(d))
+    # pattern + bridge: a topology streams into each viewer, so a Ctrl-C finds live connections
+    graphs = [knit_up('--only', 'pattern,rerun', '--params-file', serve_params, ROS_DOMAIN_ID=str(d))
               for d in (ros_domain, spare_ros_domain)]
     ports = []
     for g in graphs:
         line = g.wait_for(1, 'rerun viewer ports on')[0]
         ports.append(tuple(int(x) for x in PORTS.search(line).groups()))
         g.wait_for(1, 'rerun bridge: viewer=serve')
+        g.wait_for(1, '[pattern] [INFO]')  # the topology is out
     assert len({p for pair in ports for p in pair}) == 4, ports  # four distinct ports
     for grpc, web in ports:
         for port in (grpc, web):
