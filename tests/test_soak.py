@@ -59,7 +59,7 @@ def _name(argv) -> str:
     return ' '.join(text[:2])[-40:]
 
 
-def soak(tmp_path, knit_up, seconds: float, split_bytes: int, prune: bool = False):
+def soak(tmp_path, knit_up, seconds: float, split_bytes: int, prune: bool = False, max_yarn_rate: float = 0.0):
     scene = yaml.safe_load((SCENES / 'hanging_swatch.yaml').read_text())
     scene['name'] = 'hanging_swatch_endless'
     scene['run']['duration'] = 0.0  # never stops: a steady stream for the whole soak
@@ -68,7 +68,8 @@ def soak(tmp_path, knit_up, seconds: float, split_bytes: int, prune: bool = Fals
     bag, rrd = tmp_path / 'soak', tmp_path / 'soak.rrd'
     params = tmp_path / 'soak_params.yaml'
     params.write_text(yaml.safe_dump({
-        'rerun': {'ros__parameters': {'viewer': 'serve', 'rrd_path': str(rrd), 'viewer_memory_limit': VIEWER_LIMIT}},
+        'rerun': {'ros__parameters': {'viewer': 'serve', 'rrd_path': str(rrd), 'viewer_memory_limit': VIEWER_LIMIT,
+                                      'max_yarn_rate': float(max_yarn_rate)}},
         'recorder': {'ros__parameters': {'bag_dir': str(bag), 'max_bag_size': int(split_bytes)}}}))
     k = knit_up(str(scene_file), '--params-file', str(params), '--duration', str(seconds))
     t0 = time.monotonic()
@@ -124,4 +125,6 @@ def test_soak_two_minutes(ros, tmp_path, knit_up):
 
 @pytest.mark.slow
 def test_soak_one_hour(ros, tmp_path, knit_up):
-    soak(tmp_path, knit_up, 3600.0, split_bytes=512 * 1024 * 1024, prune=True)
+    # Split files are truncated once two newer ones exist, and the .rrd keeps 5 states per simulated second, so
+    # the hour fits on a disk even when the sim streams at its full 30 Hz (17 GB/h of bag, see README).
+    soak(tmp_path, knit_up, 3600.0, split_bytes=16 * 1024 * 1024, prune=True, max_yarn_rate=5.0)
