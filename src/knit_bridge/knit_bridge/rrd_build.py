@@ -24,28 +24,22 @@ import re
 
 import numpy as np
 from knit_ros import limits as budgets
+from knit_ros import topics as _topics  # the graph's topic names and QoS, plain data
 import pyarrow as pa
 import rerun as rr
 import rerun.blueprint as rrb
 
 APP_ID = 'knit_twin'
 
-TOPIC_TOPOLOGY = '/knit/topology'
-TOPIC_REST = '/knit/rest_state'
-TOPIC_YARN = '/knit/yarn_state'
-TOPIC_DIAG = '/knit/sim_diagnostics'
-TOPIC_STATUS = '/knit/status'
-TOPIC_CLOCK = '/clock'
-TOPIC_MARKERS = '/knit/markers'
-TOPIC_TYPES = {
-    TOPIC_TOPOLOGY: 'knit_interfaces/msg/Topology',
-    TOPIC_REST: 'knit_interfaces/msg/RestState',
-    TOPIC_YARN: 'knit_interfaces/msg/YarnState',
-    TOPIC_DIAG: 'knit_interfaces/msg/SimDiagnostics',
-    TOPIC_STATUS: 'knit_interfaces/msg/Status',
-    TOPIC_CLOCK: 'rosgraph_msgs/msg/Clock',
-    TOPIC_MARKERS: 'visualization_msgs/msg/MarkerArray',
-}
+TOPIC_TOPOLOGY = _topics.TOPOLOGY
+TOPIC_REST = _topics.REST_STATE
+TOPIC_YARN = _topics.YARN_STATE
+TOPIC_DIAG = _topics.SIM_DIAGNOSTICS
+TOPIC_STATUS = _topics.STATUS
+TOPIC_CLOCK = _topics.CLOCK
+TOPIC_MARKERS = _topics.MARKERS
+TOPIC_TYPES = {t: _topics.TYPES[t] for t in (TOPIC_TOPOLOGY, TOPIC_REST, TOPIC_YARN, TOPIC_DIAG, TOPIC_STATUS,
+                                             TOPIC_CLOCK, TOPIC_MARKERS)}
 VISUAL_TOPICS = (TOPIC_TOPOLOGY, TOPIC_REST, TOPIC_YARN, TOPIC_DIAG, TOPIC_STATUS)
 
 # list<fixed_size_list<float not null>[3] not null>, written out (the rerun constant is private)
