@@ -23,11 +23,12 @@ from __future__ import annotations
 import re
 
 import numpy as np
-from knit_ros import limits as budgets
-from knit_ros import topics as _topics  # the graph's topic names and QoS, plain data
 import pyarrow as pa
 import rerun as rr
 import rerun.blueprint as rrb
+
+from knit_ros import limits as budgets
+from knit_ros import topics as _topics  # the graph's topic names and QoS, plain data
 
 APP_ID = 'knit_twin'
 
