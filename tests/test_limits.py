@@ -96,3 +96,31 @@ def test_bridge_refuses_an_oversized_yarn_state(child_env):
         probe.close()
         out = stop_node(node)
     assert node.returncode == 0, out
+
+
+def test_recorder_skips_an_oversized_message_with_an_error_and_records_the_rest(tmp_path, child_env):
+    import yaml
+    bag = tmp_path / "bag"
+    node = start_node("knit_bridge.recorder_node", "-r", "__node:=recorder", "-p", f"bag_dir:={bag}",
+                      "-p", "max_message_bytes:=4000", env=child_env())
+    probe = Probe()
+    try:
+        probe.subscribe(Status, STATUS, STATUS_QOS)
+        pub = probe.node.create_publisher(YarnState, YARN_STATE, STREAM)
+        probe.wait_for(lambda: pub.get_subscription_count() > 0, 30, "recorder subscribing yarn states")
+
+        def state(n, t):
+            msg = YarnState(sim_time=t)
+            msg.yarns = fill(msg.yarns, {"point_offsets": np.array([0, n]), "points": np.zeros(3 * n)})
+            return msg
+        pub.publish(state(10, 0.1))     # small: recorded
+        pub.publish(state(1000, 0.2))   # 24 kB: over the budget; handled after the small one (same topic)
+        err = probe.wait_for(lambda: _errors(probe, "recorder"), 30, "recorder limit error")[-1]
+        assert err.code == "limit_exceeded" and "max_message_bytes" in err.message and err.source == YARN_STATE
+    finally:
+        probe.close()
+        out = stop_node(node)
+    assert node.returncode == 0, out
+    meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    counts = {t["topic_metadata"]["name"]: t["message_count"] for t in meta["topics_with_message_count"]}
+    assert counts[YARN_STATE] == 1
