@@ -68,7 +68,8 @@ def gate():
     ev.set()  # never leave a worker blocked
 
 
-def test_pattern_node_parses_off_the_executor_and_the_newest_text_wins(ros, gate):
+@pytest.mark.parametrize("newest", ["ggg\nggg\nggg\nggg\n", "gg\ngg\n"], ids=["new text", "the held text again"])
+def test_pattern_node_parses_off_the_executor_and_the_newest_text_wins(ros, gate, newest):
     node = InProcess(pattern_node.PatternNode, tying="jersey")
     probe = Probe()
     try:
@@ -89,7 +90,7 @@ def test_pattern_node_parses_off_the_executor_and_the_newest_text_wins(ros, gate
         probe.wait_for(lambda: parsed, 10, "the first parse to start")
         texts = ["g" * (k % 7 + 1) + "\n" + "g" * (k % 7 + 1) + "\n" + "g" * (k // 7 + 1) + "\n"
                  for k in range(FLOOD)]
-        texts[-1] = "ggg\nggg\nggg\nggg\n"  # the newest: 3 needles x 4 rows
+        texts[-1] = newest  # also the held text itself: its overtaken result must not count as published
         for t in texts:
             pub.publish(String(data=t))
         assert _params_reply(probe, "pattern").values  # callbacks run while the parse is held
@@ -97,7 +98,7 @@ def test_pattern_node_parses_off_the_executor_and_the_newest_text_wins(ros, gate
         gate.set()
         last = probe.wait_for(lambda: [m for m in probe.messages(TOPOLOGY) if m.pattern_text == texts[-1]], 30,
                               "the newest text's topology")[-1]
-        assert len(last.loop_row) == 12
+        assert len(last.loop_row) == len(newest.replace("\n", ""))
         assert node.node.worker.wait_idle(30)
         # Only the held parse and the newest text were parsed; the held one's result was overtaken.
         assert [p.decode() for p in parsed] == ["gg\ngg\n", texts[-1]]

@@ -14,6 +14,7 @@ class Outcome:
     topology: Topology | None      # the new topology when ok
     error: Exception | None        # the parse error when not ok
     text: str = ""
+    digest: str | None = None      # of the input, for PatternSource.commit
 
 
 class PatternSource:
@@ -26,8 +27,11 @@ class PatternSource:
         self.generation = 0
         self._digest = None
 
-    def load(self, data: str | bytes, source: str, fmt: str | None = None, *, force: bool = False) -> Outcome | None:
-        """Parse data; None when it is byte-identical to the last good input (nothing to republish)."""
+    def load(self, data: str | bytes, source: str, fmt: str | None = None, *, force: bool = False,
+             commit: bool = True) -> Outcome | None:
+        """Parse data; None when it is byte-identical to the last good input (nothing to republish).
+        commit=False leaves this source unchanged until ``commit(outcome)`` (a worker whose result may be
+        overtaken by a newer input commits only the result it publishes)."""
         raw = data.encode() if isinstance(data, str) else bytes(data)
         digest = hashlib.sha256(raw + (fmt or "").encode()).hexdigest()
         if digest == self._digest and not force:
@@ -35,16 +39,12 @@ class PatternSource:
         try:
             topo = self._parse(raw, fmt or None, source)
         except Exception as exc:  # noqa: BLE001 - typed PatternError expected; anything else is a bug we report
-            self._digest = digest
-            return Outcome(False, None, exc)
-        self._digest = digest
-        self.topology = topo
-        self.text = raw.decode("utf-8")
-        self.generation += 1
-        return Outcome(True, topo, None, self.text)
+            out = Outcome(False, None, exc, digest=digest)
+        else:
+            out = Outcome(True, topo, None, raw.decode("utf-8"), digest=digest)
+        return self.commit(out) if commit else out
 
-
-    def load_file(self, path: str, load_file, *, force: bool = False) -> Outcome | None:
+    def load_file(self, path: str, load_file, *, force: bool = False, commit: bool = True) -> Outcome | None:
         """Parse a pattern file with ``load_file(path)`` (knit_topology.library.load_file: its size limit and
         extension map); None when the file's bytes equal the last good input's."""
         try:
@@ -52,16 +52,24 @@ class PatternSource:
             with open(path, "rb") as f:  # the text the message carries; load_file bounded its size
                 raw = f.read()
         except Exception as exc:  # noqa: BLE001 - as in load()
-            self._digest = None
-            return Outcome(False, None, exc)
-        digest = hashlib.sha256(raw).hexdigest()
-        if digest == self._digest and not force:
+            out = Outcome(False, None, exc, digest=None)
+        else:
+            digest = hashlib.sha256(raw).hexdigest()
+            if digest == self._digest and not force:
+                return None
+            out = Outcome(True, topo, None, raw.decode("utf-8", errors="replace"), digest=digest)
+        return self.commit(out) if commit else out
+
+    def commit(self, out: Outcome | None) -> Outcome | None:
+        """Make ``out`` this source's state: the last input seen and, when ok, the new good topology."""
+        if out is None:
             return None
-        self._digest = digest
-        self.topology = topo
-        self.text = raw.decode("utf-8", errors="replace")
-        self.generation += 1
-        return Outcome(True, topo, None, self.text)
+        self._digest = out.digest
+        if out.ok:
+            self.topology = out.topology
+            self.text = out.text
+            self.generation += 1
+        return out
 
 
 class FileWatch:

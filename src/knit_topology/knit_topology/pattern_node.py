@@ -30,7 +30,8 @@ class PatternNode(Node):
         self.status = StatusReporter(self)
         self.pub = self.create_publisher(TopologyMsg, TOPOLOGY, LATCHED)
         self.source = PatternSource(lambda raw, fmt, src: parse(raw, format=fmt, source=src))
-        self.worker = LatestWorker("pattern-parse")   # the only thread that touches self.source
+        # The only thread that touches self.source; a job only parses, its done() commits what is published.
+        self.worker = LatestWorker("pattern-parse")
         self.create_subscription(String, PATTERN_TEXT, self._on_text, 10)
         self.create_service(LoadPattern, "~/load_pattern", self._on_service)
 
@@ -48,13 +49,13 @@ class PatternNode(Node):
     def _poll(self):
         if self.watch.changed():
             path = self.watch.path
-            self.worker.submit(lambda: self.source.load_file(path, load_file),
-                               lambda out, exc: self._handle(out, path, exc))
+            self.worker.submit(lambda: self.source.load_file(path, load_file, commit=False),
+                               lambda out, exc: self._handle(self.source.commit(out), path, exc))
 
     def _on_text(self, msg: String):
         data = msg.data
-        self.worker.submit(lambda: self.source.load(data, PATTERN_TEXT),
-                           lambda out, exc: self._handle(out, PATTERN_TEXT, exc))
+        self.worker.submit(lambda: self.source.load(data, PATTERN_TEXT, commit=False),
+                           lambda out, exc: self._handle(self.source.commit(out), PATTERN_TEXT, exc))
 
     async def _on_service(self, req, resp):
         # The executor serves other callbacks while the worker parses; the reply awaits this request's result.
@@ -63,10 +64,10 @@ class PatternNode(Node):
         text, fmt = req.text, req.format or None
 
         def finish(out, exc):
-            self._handle(out, "<service>", exc)
+            self._handle(self.source.commit(out), "<service>", exc)
             done.set_result((out, exc))
 
-        self.worker.submit(lambda: self.source.load(text, "<service>", fmt, force=True), finish,
+        self.worker.submit(lambda: self.source.load(text, "<service>", fmt, force=True, commit=False), finish,
                            dropped=lambda: done.set_result((None, None)))
         out, exc = await done
         if out is None and exc is None:
