@@ -6,10 +6,7 @@ on an Event: the test does not depend on how fast the libraries are.
 import threading
 
 import pytest
-import rclpy
 from rcl_interfaces.srv import GetParameters
-from rclpy.context import Context
-from rclpy.executors import SingleThreadedExecutor
 from std_msgs.msg import String
 
 import knit_topology as kt
@@ -17,39 +14,10 @@ from knit_geometry import rest_state_node
 from knit_interfaces.msg import RestState, Topology
 from knit_ros.msgconv import fill
 from knit_ros.qos import LATCHED, PATTERN_TEXT, REST_STATE, TOPOLOGY
-from knit_ros.testing import Probe
+from knit_ros.testing import InProcessNode, Probe
 from knit_topology import convert, pattern_node
 
 FLOOD = 40
-
-
-class InProcess:
-    """A node of this package spun by its own executor in a daemon thread."""
-
-    def __init__(self, node_class, **params):
-        self.context = Context()
-        rclpy.init(context=self.context)
-        from rclpy.parameter import Parameter
-        self.node = node_class(context=self.context,
-                               parameter_overrides=[Parameter(k, value=v) for k, v in params.items()])
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
-        self.thread = threading.Thread(target=self._spin, daemon=True)
-        self.thread.start()
-
-    def _spin(self):
-        while self.context.ok():
-            try:
-                self.executor.spin_once(timeout_sec=0.05)
-            except Exception:  # noqa: BLE001 - context shut down under us
-                break
-
-    def close(self):
-        self.node.close()
-        self.executor.shutdown(timeout_sec=1.0)
-        self.node.destroy_node()
-        rclpy.try_shutdown(context=self.context)
-        self.thread.join(timeout=5.0)
 
 
 def _params_reply(probe, node_name):
@@ -70,7 +38,7 @@ def gate():
 
 @pytest.mark.parametrize("newest", ["ggg\nggg\nggg\nggg\n", "gg\ngg\n"], ids=["new text", "the held text again"])
 def test_pattern_node_parses_off_the_executor_and_the_newest_text_wins(ros, gate, newest):
-    node = InProcess(pattern_node.PatternNode, tying="jersey")
+    node = InProcessNode(pattern_node.PatternNode, tying="jersey")
     probe = Probe()
     try:
         probe.subscribe(Topology, TOPOLOGY, LATCHED)
@@ -118,7 +86,7 @@ def test_rest_state_node_builds_off_the_executor_and_the_newest_topology_wins(ro
             assert gate.wait(60)
         return real(topo, params)
     monkeypatch.setattr(rest_state_node, "build_rest_state", slow_build)
-    node = InProcess(rest_state_node.RestStateNode)
+    node = InProcessNode(rest_state_node.RestStateNode)
     probe = Probe()
     try:
         probe.subscribe(RestState, REST_STATE, LATCHED)

@@ -28,11 +28,7 @@ class Probe:
         self._thread.start()
 
     def _spin(self):
-        while self.context.ok():
-            try:
-                self.executor.spin_once(timeout_sec=0.05)
-            except Exception:  # noqa: BLE001 - context shut down under us
-                break
+        _spin(self.context, self.executor)
 
     def subscribe(self, msg_type, topic: str, qos, raw: bool = False):
         self.received.setdefault(topic, [])
@@ -63,6 +59,40 @@ class Probe:
         finally:
             rclpy.try_shutdown(context=self.context)
             self._thread.join(timeout=2.0)
+
+
+def _spin(context, executor):
+    while context.ok():
+        try:
+            executor.spin_once(timeout_sec=0.05)
+        except Exception:  # noqa: BLE001 - context shut down under us
+            break
+
+
+class InProcessNode:
+    """One of our node classes run in this process, in its own context, spun by its own executor thread, so a
+    test can reach into it (hold a parse on an Event, count calls). ``params``: parameter overrides."""
+
+    def __init__(self, node_class, **params):
+        from rclpy.parameter import Parameter
+
+        self.context = Context()
+        rclpy.init(context=self.context)
+        self.node = node_class(context=self.context,
+                               parameter_overrides=[Parameter(k, value=v) for k, v in params.items()])
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self._thread = threading.Thread(target=_spin, args=(self.context, self.executor), daemon=True)
+        self._thread.start()
+
+    def close(self):
+        close = getattr(self.node, "close", None)
+        if close:
+            close()
+        self.executor.shutdown(timeout_sec=1.0)
+        self.node.destroy_node()
+        rclpy.try_shutdown(context=self.context)
+        self._thread.join(timeout=5.0)
 
 
 def start_node(module: str, *ros_args: str, env=None) -> subprocess.Popen:
