@@ -27,24 +27,20 @@ import pyarrow as pa
 import rerun as rr
 import rerun.blueprint as rrb
 
+from knit_ros import limits as budgets
+from knit_ros import topics as _topics  # the graph's topic names and QoS, plain data
+
 APP_ID = 'knit_twin'
 
-TOPIC_TOPOLOGY = '/knit/topology'
-TOPIC_REST = '/knit/rest_state'
-TOPIC_YARN = '/knit/yarn_state'
-TOPIC_DIAG = '/knit/sim_diagnostics'
-TOPIC_STATUS = '/knit/status'
-TOPIC_CLOCK = '/clock'
-TOPIC_MARKERS = '/knit/markers'
-TOPIC_TYPES = {
-    TOPIC_TOPOLOGY: 'knit_interfaces/msg/Topology',
-    TOPIC_REST: 'knit_interfaces/msg/RestState',
-    TOPIC_YARN: 'knit_interfaces/msg/YarnState',
-    TOPIC_DIAG: 'knit_interfaces/msg/SimDiagnostics',
-    TOPIC_STATUS: 'knit_interfaces/msg/Status',
-    TOPIC_CLOCK: 'rosgraph_msgs/msg/Clock',
-    TOPIC_MARKERS: 'visualization_msgs/msg/MarkerArray',
-}
+TOPIC_TOPOLOGY = _topics.TOPOLOGY
+TOPIC_REST = _topics.REST_STATE
+TOPIC_YARN = _topics.YARN_STATE
+TOPIC_DIAG = _topics.SIM_DIAGNOSTICS
+TOPIC_STATUS = _topics.STATUS
+TOPIC_CLOCK = _topics.CLOCK
+TOPIC_MARKERS = _topics.MARKERS
+TOPIC_TYPES = {t: _topics.TYPES[t] for t in (TOPIC_TOPOLOGY, TOPIC_REST, TOPIC_YARN, TOPIC_DIAG, TOPIC_STATUS,
+                                             TOPIC_CLOCK, TOPIC_MARKERS)}
 # -- followed machine (knit_machine): faults marked on the fabric, machine state plotted (machine_view.py)
 from . import machine_view  # noqa: E402
 TOPIC_TYPES.update(machine_view.TOPIC_TYPES)
@@ -70,6 +66,14 @@ CR_B = np.array([[0, -1, 2, -1], [0, 0, 1, -1], [0, 1, -2, 1], [0, 0, -1, 1]], d
 
 class InputError(ValueError):
     """A message the bridge cannot draw; the text names topic, field and index."""
+
+    code = 'bad_input'
+
+
+class InputLimitError(InputError):
+    """A message over one of the bridge's size budgets (knit_ros.limits.BRIDGE); refused before any work."""
+
+    code = 'limit_exceeded'
 
 
 def _np(x, dtype) -> np.ndarray:
@@ -210,7 +214,18 @@ class SceneLogger:
     """Turns graph messages into Rerun rows. ``log(topic, msg)`` is the single entry point."""
 
     def __init__(self, rec: rr.RecordingStream, color_mode: str = 'yarn', show_bindings: bool = True,
-                 per_segment: int = 6, strain_range: float = 0.05):
+                 per_segment: int = 6, strain_range: float = 0.05, max_yarn_rate: float = 0.0,
+                 limits: dict | None = None, node: str = ''):
+        """max_yarn_rate: at most this many yarn states per simulated second are stored (0 = every one); a
+        state after a reset or of a new rest state is always stored. limits: values of the
+        knit_ros.limits.BRIDGE parameters (None = defaults); node: who enforces them (for the error text)."""
+        if not max_yarn_rate >= 0:
+            raise ValueError(f'max_yarn_rate must be >= 0 (1/s), got {max_yarn_rate!r}')
+        self.max_yarn_rate = float(max_yarn_rate)
+        self.limits = dict(limits or {})
+        self.node = node
+        self._last_yarn = None      # (rest generation, sim_time) of the last stored yarn state
+        self.skipped = 0            # yarn states thinned out by max_yarn_rate
         if color_mode not in ('yarn', 'strain'):
             raise ValueError(f"color_mode must be 'yarn' or 'strain', got {color_mode!r}")
         if per_segment < 1:
@@ -251,6 +266,14 @@ class SceneLogger:
             return
         self._static()
         try:
+            if topic in (TOPIC_REST, TOPIC_YARN):  # size budgets, from the sequence lengths only
+                try:
+                    budgets.check_all(budgets.yarn_counts(msg), budgets.BRIDGE, self.limits, node=self.node,
+                                      where=topic)
+                except budgets.LimitExceeded as e:
+                    raise InputLimitError(str(e)) from None
+            if topic == TOPIC_YARN and self._thinned(msg):
+                return  # not stored, not counted
             handler(msg)
         except InputError as e:
             self.log_error(str(e))
@@ -356,6 +379,17 @@ class SceneLogger:
                 pos, radii=np.float32(0.5 * np.median(radius)), colors=np.uint32(CONTACT_COLOR)))
         if rest_ok:
             self.machine.on_yarn_state(geo.points, geo.offsets, float(np.median(radius)))
+
+    def _thinned(self, msg) -> bool:
+        """True when max_yarn_rate drops this state (too soon after the last stored one of the same model)."""
+        key = (int(getattr(msg, 'rest_generation', 0)), float(msg.sim_time))
+        last = self._last_yarn
+        if (self.max_yarn_rate > 0 and last is not None and key[0] == last[0]
+                and 0.0 <= key[1] - last[1] < 1.0 / self.max_yarn_rate - 1e-9):
+            self.skipped += 1
+            return True
+        self._last_yarn = key
+        return False
 
     def log_diagnostics(self, msg) -> None:
         where = f'{TOPIC_DIAG} sim_time {msg.sim_time}'

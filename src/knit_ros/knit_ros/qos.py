@@ -1,4 +1,5 @@
-"""QoS profiles of the graph's topics (README "Across hosts" says why each one suits a real network).
+"""rclpy QoS profiles of the graph's topics, built from the plain data in ``knit_ros.topics`` (README "Across hosts"
+says why each one suits a real network).
 
 Publishers whose subscribers may sit on another host offer `leased(...)` profiles: AUTOMATIC liveliness with a
 short lease. A PublisherWatch (knit_ros.node) requests WATCH_LEASE on a side subscription of its own and learns
@@ -11,15 +12,27 @@ import copy
 from rclpy.duration import Duration
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile, ReliabilityPolicy
 
+from .topics import (MARKERS, PATTERN_TEXT, QOS, REST_STATE, SIM_DIAGNOSTICS, STATUS,  # noqa: F401 - re-exported
+                     STATUS_HISTORY, TOPOLOGY, YARN_STATE, YARN_STATE_THIN)
+from . import topics as _t
+
+_HISTORY = {"keep_last": HistoryPolicy.KEEP_LAST, "keep_all": HistoryPolicy.KEEP_ALL}
+_RELIABILITY = {"reliable": ReliabilityPolicy.RELIABLE, "best_effort": ReliabilityPolicy.BEST_EFFORT}
+_DURABILITY = {"transient_local": DurabilityPolicy.TRANSIENT_LOCAL, "volatile": DurabilityPolicy.VOLATILE}
+
 LIVELINESS_LEASE = 1.0  # s, offered: Fast DDS asserts an AUTOMATIC writer's liveliness well within its lease
 WATCH_LEASE = 2.0       # s, requested by a watch: a publisher unheard this long is reported lost
 
-# Topology, rest state, status, markers: the last one is what a late joiner needs.
-LATCHED = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE,
-                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
-# Yarn states and diagnostics: a stream.
-STREAM = QoSProfile(depth=10, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE,
-                    durability=DurabilityPolicy.VOLATILE)
+
+def profile(p: dict) -> QoSProfile:
+    """rclpy QoSProfile of a plain profile dict (knit_ros.topics)."""
+    return QoSProfile(depth=int(p["depth"]), history=_HISTORY[p["history"]],
+                      reliability=_RELIABILITY[p["reliability"]], durability=_DURABILITY[p["durability"]])
+
+
+LATCHED = profile(_t.LATCHED)
+STATUS_QOS = profile(_t.STATUS_LATCHED)   # /knit/status: latched with a history, for publishers and subscribers
+STREAM = profile(_t.STREAM)
 # A PublisherWatch's side subscription: matches every leased publisher whatever its reliability or durability.
 WATCH = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.BEST_EFFORT,
                    durability=DurabilityPolicy.VOLATILE, liveliness=LivelinessPolicy.AUTOMATIC,
@@ -27,8 +40,7 @@ WATCH = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST, reliability=Reliabi
 # Remote viewers on slow links: newest sample only. Reliable: on a lossy link best effort lost 13-100 % of thin
 # samples, reliable depth 1 none to 16 % (bench/bench_across_hosts.py); a repair gives way to the next sample, and a
 # slow link holds back only the thin relay's process, never the sim.
-THIN = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE,
-                  durability=DurabilityPolicy.VOLATILE)
+THIN = profile(_t.THIN)
 
 
 def leased(profile: QoSProfile, lease: float = LIVELINESS_LEASE) -> QoSProfile:
@@ -39,11 +51,5 @@ def leased(profile: QoSProfile, lease: float = LIVELINESS_LEASE) -> QoSProfile:
     return q
 
 
-TOPOLOGY = "/knit/topology"
-REST_STATE = "/knit/rest_state"
-YARN_STATE = "/knit/yarn_state"
-YARN_STATE_THIN = "/knit/yarn_state_thin"
-SIM_DIAGNOSTICS = "/knit/sim_diagnostics"
-STATUS = "/knit/status"
-MARKERS = "/knit/markers"
-PATTERN_TEXT = "/knit/pattern_text"
+def for_topic(name: str) -> QoSProfile:
+    return profile(QOS[name])

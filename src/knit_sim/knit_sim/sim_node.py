@@ -10,6 +10,7 @@ from std_srvs.srv import SetBool, Trigger
 from knit_interfaces.msg import RestState, SimDiagnostics, YarnState
 from knit_interfaces.srv import SetPacing, StepN
 from knit_ros.msgconv import arrays, fill
+from knit_ros import limits
 from knit_ros.node import StatusReporter, run
 from knit_ros.qos import LATCHED, REST_STATE, SIM_DIAGNOSTICS, STREAM, YARN_STATE
 
@@ -23,6 +24,7 @@ class SimNode(Node):
         super().__init__("sim")
         self.declare_parameter("scene", "")               # scene file or built-in name ("" = embedded default)
         self.declare_parameter("real_time_factor", -1.0)  # overrides the scene's when >= 0 (0 = as fast as possible)
+        limits.declare(self, limits.SIM)  # size budgets of a rest state (README "Limits")
         self.status = StatusReporter(self)
         self._last_rest = None  # message fields of the last good rest state (rebuilt on a scene change)
         self._warned = 0.0      # monotonic time of the last "struggling" warning
@@ -36,7 +38,7 @@ class SimNode(Node):
         self.pub_state = self.create_publisher(YarnState, YARN_STATE, STREAM)
         self.pub_diag = self.create_publisher(SimDiagnostics, SIM_DIAGNOSTICS, STREAM)
         self.pub_clock = self.create_publisher(Clock, "/clock", 10)
-        self.create_subscription(RestState, REST_STATE, self._on_rest, LATCHED)
+        self.create_subscription(RestState, REST_STATE, self._on_rest_raw, LATCHED, raw=True)  # size check first
         self.create_service(Trigger, "~/reset", self._srv_reset)
         self.create_service(SetBool, "~/pause", self._srv_pause)
         self.create_service(StepN, "~/step", self._srv_step)
@@ -75,9 +77,27 @@ class SimNode(Node):
         return SetParametersResult(successful=True)
 
     # -- inputs --------------------------------------------------------------------------------------------------
+    # -- size check (issue 13): the serialized size before deserializing, then the array sizes before any work --
+    def _on_rest_raw(self, data: bytes):
+        from rclpy.serialization import deserialize_message
+        try:
+            limits.check_bytes(data, limits.SIM, limits.values(self, limits.SIM), node=self.get_name(),
+                               where="rest state")
+            msg = deserialize_message(data, RestState)
+        except Exception as exc:  # noqa: BLE001 - over budget, or bytes that are no RestState
+            self.status.error(getattr(exc, "code", "bad_rest_state"), f"rest state refused: {exc}", source=REST_STATE,
+                              generation=self.runner.rest.generation if self.runner.rest else 0)
+            return
+        self._on_rest(msg)
+    # -- end size check --
+
     def _on_rest(self, msg: RestState):
         try:
             t0 = time.perf_counter()
+            # -- size check (issue 13): counted from the sequence lengths, before any array is read --
+            limits.check_all(limits.rest_state_counts(msg), limits.SIM, limits.values(self, limits.SIM),
+                             node=self.get_name(), where="rest state")
+            # -- end size check --
             fields = arrays(msg)
             carried = self.runner.load_rest(fields)
             self._last_rest, self._warned_at = fields, 0
