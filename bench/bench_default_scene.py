@@ -1,6 +1,8 @@
 """Default scene (20x20 jersey, continuous yarn) on the real rest state: real-time factor and RMS position error.
 
-Usage: tools/run.sh python bench/bench_default_scene.py [--T 1.0] [--ref-dt 0.005] [--scene hanging_swatch]
+Usage: tools/run.sh python bench/bench_default_scene.py [--T 1.0] [--ref-dt 0.01] [--scene hanging_swatch]
+Against another engine (e.g. a checkout of an older commit at DIR): prefix the command with
+PYTHONPATH=DIR/src/knit_sim:DIR/src/knit_geometry:DIR/src/knit_topology:$PYTHONPATH inside tools/run.sh bash -c.
 The error is measured against a run of the same scene with a small step and Newton converged to 1e-9 m\n(the baseline, in the same run):
 RMS over control points of |q - q_ref| at time T, as a percentage of the RMS displacement |q_ref - q_rest|.
 """
@@ -20,8 +22,12 @@ def run(scene_doc, dt, T, fields, converged=False):
     doc = yaml.safe_load(yaml.safe_dump(scene_doc))
     if dt:
         doc["integrator"]["dt"] = dt
-    if converged:  # the reference: Newton run to 1 nm, so the error measured is the scene's, not the reference's
-        doc["integrator"].update(newton_tol=1e-9, max_newton=100)
+    if converged:  # the reference: Newton converged far below the scene's tolerance, so the error is the scene's
+        from knit_sim.model import IntegratorOptions
+        fields = IntegratorOptions.__dataclass_fields__
+        doc["integrator"] = {k: v for k, v in doc["integrator"].items() if k in ("name", "dt")}
+        doc["integrator"].update({"rtol": 1e-9, "max_newton": 30} if "rtol" in fields
+                                 else {"newton_tol": 1e-9, "max_newton": 100})
     runner = SimRunner(parse_scene(yaml.safe_dump(doc)))
     t0 = time.perf_counter()
     runner.load_rest(fields)
@@ -37,7 +43,9 @@ def run(scene_doc, dt, T, fields, converged=False):
         print(f"  dt={runner.sim.dt:g}: t={done:.2f} s ({time.perf_counter() - t0:.1f} s wall)", flush=True)
     wall = time.perf_counter() - t0
     m = runner.model
-    return runner.sim.state.q.copy(), m.disc.rest_q, build, wall, m.counters["factorizations"], m.timers
+    timers = getattr(runner.sim, "timers", None) or m.timers          # the new engine keeps them in the solver data
+    counters = getattr(runner.sim, "counters", None) or m.counters
+    return runner.sim.state.q.copy(), m.disc.rest_q, build, wall, counters["factorizations"], timers
 
 
 def main():

@@ -7,7 +7,9 @@ consumer applies events in seq order whichever topic they came on (DDS orders me
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
+
+from knit_topology import profiles as kt_profiles
 
 # kind -> (message type, topic)
 KINDS = {
@@ -65,7 +67,7 @@ class MachineProfile:
     beds: int = 2
     carriers: tuple[str, ...] = ("1", "2", "3", "4", "5", "6")
     max_rack: float = 4.0               # needles
-    rack_step: float = 1.0              # needles
+    rack_step: float = 1.0              # needles; 0 = any racking (no fixed increment)
     firmware: str = ""
     api_version: int = 0
 
@@ -88,8 +90,45 @@ class MachineProfile:
         return cls(model=str(d.get("model", "")), gauge=float(d.get("gauge") or 10.0),
                    needles_per_bed=int(d.get("needles_per_bed") or 200), min_needle=int(d.get("min_needle", 0)),
                    beds=int(d.get("beds") or 2), carriers=tuple(d.get("carriers") or ("1",)),
-                   max_rack=float(d.get("max_rack", 4.0)), rack_step=float(d.get("rack_step") or 1.0),
+                   max_rack=float(d.get("max_rack", 4.0)), rack_step=max(float(d.get("rack_step", 1.0)), 0.0),
                    firmware=str(d.get("firmware", "")), api_version=int(d.get("api_version", 0)))
+
+    @classmethod
+    def for_program(cls, topo_profile: str, lo: int, hi: int, carriers: tuple[str, ...] = (), **kw) -> "MachineProfile":
+        """The machine a program was checked against (``Topology.profile``, a knit_topology profile name), wide
+        enough for its needles lo..hi; ``kw`` overrides fields."""
+        kp = kt_profiles.load_profile(topo_profile or None)
+        fr = [f for f in kp.rack_fractions or () if f > 0]
+        step = 0.0 if kp.rack_fractions is None else (min(fr) if fr else 1.0)
+        base = dict(model="virtual", gauge=kp.gauge or 10.0, needles_per_bed=max(kp.needles, hi - min(lo, 0) + 1),
+                    min_needle=min(lo, 0), beds=kp.beds, carriers=tuple(carriers or kp.carriers or ("1",)),
+                    max_rack=kp.max_rack, rack_step=step)
+        base.update(kw)
+        return cls(**base)
+
+    def topology_profile(self) -> kt_profiles.MachineProfile:
+        """This machine as a knit_topology profile (what the twin's machine model checks operations against):
+        the shipped profile of that model (else the default) with the limits the machine reports."""
+        base = kt_profiles.find(self.model) if self.model else None
+        base = base or kt_profiles.load_profile(None)
+        return replace(base, name=self.model or base.name, gauge=float(self.gauge), beds=int(self.beds),
+                       needles=max(int(self.needles_per_bed), 1), max_rack=max(float(self.max_rack), 0.0),
+                       rack_fractions=_fractions(self.rack_step), carriers=tuple(self.carriers) or None,
+                       sliders=False)
+
+    def rack_allowed(self, rack: float) -> bool:
+        """Whether the machine can set this racking (within max_rack, a multiple of rack_step)."""
+        return abs(rack) <= self.max_rack + 1e-9 and self.topology_profile().rack_allowed(rack)
+
+
+def _fractions(step: float) -> tuple[float, ...] | None:
+    """Allowed racking fractions (racking - floor(racking)) for a racking increment; None = any."""
+    if not step or step <= 0 or step >= 1:
+        return None if not step or step <= 0 else (0.0,)
+    k = round(1 / step)
+    if abs(k * step - 1) > 1e-9:
+        return None  # an increment that does not divide a needle: the model cannot list the fractions
+    return tuple(i * step for i in range(k))
 
 
 @dataclass

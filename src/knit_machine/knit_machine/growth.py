@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+from knit_topology._text import limits as topology_limits
 from knit_topology.errors import PatternError
 from knit_topology.machine import BACK, FRONT, Machine
 from knit_topology.model import Topology
@@ -19,6 +20,9 @@ from .events import (CARRIER_OPS, DROP, KNIT, MISS, OP_NAMES, SEQUENCED, SPLIT, 
                      MachineProfile)
 
 MAX_PENDING = 100000  # events held for a missing seq before the twin gives up waiting (a lost message)
+# The machine model's budgets: the library's, but room for a long session's loops; a transfer from an empty needle
+# is an error here (the machine reported an operation that cannot have happened), not a no-op
+TWIN_LIMITS = {"max_loops": 10_000_000, "empty_transfer": "error"}
 
 
 @dataclass
@@ -37,9 +41,8 @@ class Twin:
 
     def reset(self, profile: MachineProfile):
         self.profile = profile
-        self.machine = Machine(source=self.source, max_rack=max(profile.max_rack, 0.0), needle_lo=None,
-                               needle_hi=None, max_width=max(int(profile.needles_per_bed), 1),
-                               max_loops=10_000_000, allow_empty_transfer=False)
+        self.machine = Machine(source=self.source, profile=profile.topology_profile(),
+                               lim=topology_limits(self.source, TWIN_LIMITS))
         self.carrier_index = {c: i for i, c in enumerate(profile.carriers)}
         self.next_seq = 1
         self.pending: dict[int, Event] = {}
@@ -163,7 +166,7 @@ class Twin:
             m.end_row()
             self._row_started = False
             self._flush()
-        if not m.l_row:
+        if not m.l_rec:
             return Verdict("error", f"row {d.get('row')} done but no loop has been formed yet")
         self.topology = m.finish(fmt="knitout", gauge=self.profile.gauge, header={"machine": self.profile.model})
         self.rows_done = len(self.topology.rows)

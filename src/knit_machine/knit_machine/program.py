@@ -150,8 +150,8 @@ def from_alphabet(text: str, source: str = "<text>", carrier: str = "1", **limit
 # -- knitout --------------------------------------------------------------------------------------------------------
 def _needle(tok: str) -> tuple[int, int]:
     m = _NEEDLE.match(tok)
-    if not m:  # cannot happen after a good parse (sliders are refused there)
-        raise ValueError(f"bad needle {tok!r}")
+    if not m:  # a slider (fs/bs): the parse accepts it on a profile with sliders, the machine twin has none
+        raise ValueError(f"needle {tok!r}: the machine twin knits front and back needles only (no sliders)")
     return (FRONT if m.group(1) == "f" else BACK), int(m.group(2))
 
 

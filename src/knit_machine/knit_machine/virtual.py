@@ -39,9 +39,8 @@ class VirtualMachine:
         self.program = program
         self.pace = pace
         lo, hi = program.width()
-        self.profile = profile or MachineProfile(carriers=program.carriers or ("1",),
-                                                 needles_per_bed=max(200, hi - min(lo, 0) + 1),
-                                                 min_needle=min(lo, 0))
+        # by default the machine the program was checked against (its knit_topology profile)
+        self.profile = profile or MachineProfile.for_program(program.topology.profile, lo, hi, program.carriers)
         self.faults = list(faults)
         self.clock = 0.0            # s, machine time (frozen while paused)
         self.seq = 0
@@ -165,7 +164,7 @@ class VirtualMachine:
         f = self._fault("rack_beyond_limit")
         if f is not None:  # the operator / program asks for one rack step too many before this row
             self.faults.remove(f)
-            self._queue.append((t, self._rack_fault(self.profile.max_rack + self.profile.rack_step)))
+            self._queue.append((t, self._rack_fault(self.profile.max_rack + (self.profile.rack_step or 1.0))))
         for step in self.program.chunks[i]:
             if isinstance(step, Rack):
                 t = self._queue_rack(step, t)
@@ -183,7 +182,7 @@ class VirtualMachine:
         return None
 
     def _queue_rack(self, step: Rack, t: float) -> float:
-        if abs(step.to) > self.profile.max_rack + 1e-9:
+        if not self.profile.rack_allowed(step.to):
             self._queue.append((t, self._rack_fault(step.to, abort=True)))
             return t
         self._queue.append((t, lambda to=step.to: self._rack_event(to)))
@@ -196,10 +195,12 @@ class VirtualMachine:
                 self._queue.clear()
                 self._next_chunk = len(self.program.chunks)
             what = "the job cannot go on" if abort else "resume skips the bad racking"
+            p = self.profile
+            why = (f"is beyond the machine's limit of ±{p.max_rack:g} needles" if abs(to) > p.max_rack + 1e-9 else
+                   f"is not a multiple of the machine's racking step {p.rack_step:g}")
             return self._fault_event(CRITICAL, "RACK_OUT_OF_RANGE",
-                                     f"racking {to:g} is beyond the machine's limit of ±{self.profile.max_rack:g} "
-                                     f"needles (before row {self.row}); racking refused, machine stopped ({what})",
-                                     None, 0)
+                                     f"racking {to:g} {why} (before row {self.row}); racking refused, machine "
+                                     f"stopped ({what})", None, 0)
         return make
 
     def _rack_event(self, to: float) -> Event:

@@ -71,9 +71,10 @@ class VirtualMachineNode(Node):
         pace = Pace(float(g("carriage_speed")), float(g("row_time")), int(g("margin")))
         faults = [parse_fault(f) for f in g("faults") if f]
         lo, hi = program.width()
-        profile = MachineProfile(model=g("model"), gauge=float(g("gauge")),
-                                 needles_per_bed=int(g("needles_per_bed")), min_needle=min(lo, 0),
-                                 carriers=program.carriers or ("1",), max_rack=float(g("max_rack")))
+        # beds and racking step from the profile the program was checked against; size and rack limit from parameters
+        profile = MachineProfile.for_program(program.topology.profile, lo, hi, program.carriers, model=g("model"),
+                                             gauge=float(g("gauge")), needles_per_bed=int(g("needles_per_bed")),
+                                             max_rack=float(g("max_rack")))
         late = [f"{f.kind}:row={f.row}" for f in faults if f.row >= program.rows]
         if late:
             self.status.report(1, "fault_never_happens", f"faults {late} are past the job's last row "
