@@ -24,9 +24,9 @@ def run(scene_doc, dt, T, fields, converged=False):
         doc["integrator"]["dt"] = dt
     if converged:  # the reference: Newton converged far below the scene's tolerance, so the error is the scene's
         from knit_sim.model import IntegratorOptions
-        fields = IntegratorOptions.__dataclass_fields__
+        names = IntegratorOptions.__dataclass_fields__
         doc["integrator"] = {k: v for k, v in doc["integrator"].items() if k in ("name", "dt")}
-        doc["integrator"].update({"rtol": 1e-9, "max_newton": 30} if "rtol" in fields
+        doc["integrator"].update({"rtol": 1e-9, "max_newton": 30} if "rtol" in names
                                  else {"newton_tol": 1e-9, "max_newton": 100})
     runner = SimRunner(parse_scene(yaml.safe_dump(doc)))
     t0 = time.perf_counter()

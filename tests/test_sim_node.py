@@ -172,10 +172,10 @@ def test_a_struggling_step_is_reported_while_the_node_keeps_publishing(tmp_path,
         warn = probe.wait_for(lambda: [s for s in probe.messages(STATUS) if s.code == "struggling"], 60,
                               "a 'struggling' warning")[-1]
         assert warn.level == Status.WARN and "rejected" in warn.message and "dt now" in warn.message
-        diag = probe.wait_for(lambda: [d for d in probe.messages(SIM_DIAGNOSTICS) if d.rejected_steps > 0], 30,
-                              "diagnostics that show the rejections")
-        assert diag[-1].dt < 0.01
+        probe.wait_for(lambda: [d for d in probe.messages(SIM_DIAGNOSTICS) if d.rejected_steps > 0], 30,
+                       "diagnostics that show the rejections")
         probe.wait_for(lambda: _errors(probe, "integrator_failed"), 120, "the final, clear error")
+        assert min(d.dt for d in probe.messages(SIM_DIAGNOSTICS)) < 0.01      # the halved step was on the wire
     finally:
         probe.close()
         stop_node(node)

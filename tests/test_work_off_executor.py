@@ -80,11 +80,11 @@ def test_pattern_node_parses_off_the_executor_and_the_newest_text_wins(ros, gate
 def test_rest_state_node_builds_off_the_executor_and_the_newest_topology_wins(ros, gate, monkeypatch):
     built, real = [], rest_state_node.build_rest_state
 
-    def slow_build(topo, params):
+    def slow_build(topo, params, **kw):
         built.append(len(topo.loops))
         if len(built) == 1:
             assert gate.wait(60)
-        return real(topo, params)
+        return real(topo, params, **kw)
     monkeypatch.setattr(rest_state_node, "build_rest_state", slow_build)
     node = InProcessNode(rest_state_node.RestStateNode)
     probe = Probe()

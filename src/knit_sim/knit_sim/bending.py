@@ -8,11 +8,12 @@ inflected). The energy compares it with the rest curvature vector k carried alon
 
 where t = p'/|p'| and P is the parallel transport (the smallest rotation) from the tangent t_ref at the start of the
 step to t. (t_ref, k_ref) is per-Gauss-point state carried in State.aux: within a step E is a smooth function of q
-(P is smooth except at t = -t_ref, a half turn of the tangent in one step). Between steps the frame is carried by
-each segment's best-fit rotation (exact for rigid motions); optionally (twist_relaxation: tau in s) it is then turned
-about the tangent towards the current curvature vector (a yarn whose twist relaxes; tau -> 0 is the free-twist limit
-of the old unsigned-curvature energy, whose loops can turn their plane at no cost). Within a step, transport ignores a spin about the tangent itself: a rigid rotation by
-delta in one step costs O(EI kappa0^2 delta^2) until the next frame update, so keep per-step rotations small. At rest u = k, so the rest
+(P is smooth except at t = -t_ref, a half turn of the tangent in one step). Between steps the frame is transported
+to the new tangent (time-parallel transport); optionally (twist_relaxation: tau in s) it is then turned about the
+tangent towards the current curvature vector (a yarn whose twist relaxes; tau -> 0 is the free-twist limit of the old
+unsigned-curvature energy, whose loops can turn their plane at no cost). Without a twist degree of freedom the frame
+does not follow a spin of the yarn about its own tangent: that spin meets the bending stiffness (a twist-stiff yarn);
+rigid motions that do not spin any tangent (translations, rotations of a planar loop in its plane) cost nothing. At rest u = k, so the rest
 state is an equilibrium to round-off, and the rest curvature comes from the rest state.
 
 Why not the unsigned curvature (|u| - |k|)^2: it has a cone-shaped cusp where the yarn passes through zero
@@ -61,6 +62,7 @@ class Bending:
         # s; None: the frame only turns with the yarn (the rest curvature is carried rigidly: a yarn that resists
         # the curvature plane turning, as a twist-stiff yarn does); tau: it also relaxes towards the current one
         self.tau = None if twist_relaxation is None else _nonneg(self.name, "twist_relaxation", twist_relaxation)
+        self.aux_changes_energy = self.tau is not None   # transport alone leaves the step's last energy as it is
         d = self.disc
         self.quad = SegmentQuadrature.of(d, d.n_gauss)
         self.kB = (scale * model.EI)[:, None] * self.quad.dl                # (S,G) EI dl, N m^3
@@ -90,24 +92,17 @@ class Bending:
         return k * np.where(n > 0, self.k0n / np.maximum(n, 1e-300), 0.0)[..., None]
 
     def update_aux(self, aux, q_old, q, dt):
-        """After an accepted step from q_old to q: carry the frame with the segment's best-fit rotation (Kabsch;
-        exact for rigid motions, so a fabric turned in any number of steps carries no spurious bending energy;
-        parallel transport where the old control points are nearly collinear), then turn it about the new tangent
-        towards the current curvature by the fraction (1 - exp(-dt/tau)) (all of it for tau = 0), weighted down
-        where the current curvature is too small to define a direction (inflection points)."""
+        """After an accepted step to q: parallel-transport the frame to the new tangent (time-parallel transport, as
+        discrete elastic rods carry their reference frame), then, with a twist relaxation time tau, turn it about
+        the tangent towards the current curvature by the fraction (1 - exp(-dt/tau)), weighted down where the
+        current curvature is too small to define a direction (inflection points).
+        Measured: a segment's best-fit (Kabsch) rotation instead would follow rigid spins exactly, but it also
+        reads part of every deformation as rotation, so the frame drifted with the number of steps (the default
+        scene's solution at dt 0.005 s and 0.01 s differed by 80 % of its displacement); transport converges."""
         a, b = self._ab(q)
         A = _dot(a, a)
         t = a / np.sqrt(A)[..., None]
-        seg = self.disc.seg_idx
-        X0 = q_old[seg] - q_old[seg].mean(axis=1, keepdims=True)
-        X1 = q[seg] - q[seg].mean(axis=1, keepdims=True)
-        U, sv, Vt = np.linalg.svd(np.einsum("ski,skj->sij", X1, X0))
-        d = np.sign(np.linalg.det(np.matmul(U, Vt)))
-        U[:, :, 2] *= d[:, None]
-        R = np.matmul(U, Vt)                                           # (S,3,3): R x_old ~ x_new
-        k_rot = np.einsum("sij,sgj->sgi", R, aux[1])
-        ok = (sv[:, 1] > 1e-6 * sv[:, 0])[:, None, None]               # not collinear: the rotation is defined
-        k = self._orthonormal(np.where(ok, k_rot, transport(aux[0], t, aux[1])), t)
+        k = self._orthonormal(transport(aux[0], t, aux[1]), t)
         if self.tau is None:
             return (t, k)
         u = np.cross(a, b) / (A * np.sqrt(A))[..., None]

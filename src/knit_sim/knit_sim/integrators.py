@@ -148,7 +148,8 @@ def _implicit(model: Model, data: SolverData, state: State, h: float, method: st
     new = (State(q1, v1, t0 + h, prev_q=q0, prev_v=v0, prev_dt=h, aux=new_aux) if method.startswith("bdf2")
            else State(q1, v1, t0 + h, aux=new_aux))
     info.ok = True
-    if method != "implicit_midpoint" and not model.stateful:   # the last Newton evaluation was at q1
+    if method != "implicit_midpoint" and not any(getattr(e, "aux_changes_energy", False) for e in model.stateful):
+        # the last Newton evaluation was at q1 (with the frame transported there, as advance_aux does)
         info.potential_energy = {e.name: (0.0 if e.dissipative else parts[e.name]) for e in model.effects}
     return new, info
 

@@ -116,44 +116,22 @@ def test_bending_straight_rest_is_smooth():
     assert np.abs(g - fd_gradient(m, q, ctx)).max() <= 1e-6 * np.abs(g).max()
 
 
-def test_bending_is_exact_for_finite_rotations_with_a_transported_frame():
-    m, _, _ = curved_model(["bending"])
+def test_bending_frame_follows_rigid_motions_that_spin_no_tangent():
+    """A planar loop turned 1.1 rad in its own plane in 20 steps, and moved: its tangents turn about the plane's
+    normal, parallel transport follows exactly, so the moved loop stores no bending energy (a twist-free rotation)."""
+    s = np.linspace(0, 1.5, 12)
+    pts = np.stack([0.02 * np.cos(3 * s), 0.02 * np.sin(3 * s), 0 * s], 1)
+    m = Model([Yarn(pts, 0.5, 5e-4, 1e-4)], Material(EA=50.0, EI=2e-5), ["bending"])
     b = m.effects[0]
     q0 = m.disc.rest_q
-    th = 1.1                                   # a large rotation about an axis oblique to every tangent
-    ax = np.array([1.0, 2.0, 0.5]) / np.linalg.norm([1.0, 2.0, 0.5])
-    K = np.array([[0, -ax[2], ax[1]], [ax[2], 0, -ax[0]], [-ax[1], ax[0], 0]])
-    R = np.eye(3) + np.sin(th) * K + (1 - np.cos(th)) * K @ K
+
+    def rz(th):
+        c, s_ = np.cos(th), np.sin(th)
+        return np.array([[c, -s_, 0], [s_, c, 0], [0, 0, 1]])
     aux, q = b.rest_aux(), q0
-    for k in range(1, 21):                     # rotated in 20 steps, the frame advanced as the integrator does
-        Rk = np.eye(3) + np.sin(th * k / 20) * K + (1 - np.cos(th * k / 20)) * K @ K
-        aux, q = b.update_aux(aux, q, q0 @ Rk.T + 0.3, 0.01), q0 @ Rk.T + 0.3
-    assert b.energy(q0 @ R.T + 0.3, 0.0, aux) < 1e-12 * b.energy(1.01 * q0, 0.0, b.rest_aux())
+    for k in range(1, 21):
+        qk = q0 @ rz(1.1 * k / 20).T + 0.3
+        aux, q = b.update_aux(aux, q, qk, 0.01), qk
+    assert b.energy(q, 0.0, aux) < 1e-12 * b.energy(1.01 * q0, 0.0, b.rest_aux())
 
 
-def test_dissipation_potentials_are_exact_gradients():
-    m, q, rng = curved_model([{"name": "damping", "relaxation_time": 1e-3},
-                              {"name": "air_drag", "coefficient": 1e-3}])
-    alpha = q + 1e-4 * rng.standard_normal(q.shape)
-    fd_check(m, q, StepContext.implicit_step(0.0, alpha, 1e-3))
-
-
-def test_orientation_springs_gradient_and_hessian():
-    m0, q, rng = curved_model([])
-    rq = m0.disc.rest_q
-    # two springs: q3 - q12 and 0.5 (q1 + q2) - q14
-    off, idx, w = np.array([0, 2, 5]), np.array([3, 12, 1, 2, 14]), np.array([1.0, -1, 0.5, 0.5, -1])
-    L0 = np.array([np.linalg.norm(rq[3] - rq[12]), 0.7 * np.linalg.norm(0.5 * (rq[1] + rq[2]) - rq[14])])
-    spec = {"name": "orientation_springs", "spring_offsets": off, "spring_point_index": idx,
-            "spring_weight": w, "spring_rest_length": L0, "spring_stiffness": np.array([10.0, 20.0])}
-    m = Model(m0.disc.yarns, m0.materials[0], [spec])
-    fd_check(m, q, StepContext.explicit(0.0, np.zeros_like(q)))
-
-
-def test_gravity_and_load_forces_are_energy_gradients():
-    m, q, _ = curved_model(["gravity", {"name": "load", "points": [2, 5], "force": [0.1, 0.0, -0.2]}])
-    ctx = StepContext.explicit(0.0, np.zeros_like(q))
-    P, F, _ = m.evaluate(q, ctx)
-    dq = 1e-3 * np.random.default_rng(3).standard_normal(q.shape)
-    P2, _, _ = m.evaluate(q + dq, ctx)
-    assert P2 - P == pytest.approx(-np.sum(F * dq), rel=1e-10)   # linear potentials

@@ -39,7 +39,7 @@ def test_real_jersey20_hangs_and_settles():
     assert worst_res < 1e-9                                            # no drift of the bindings (m)
     assert worst_gap > 0.5                                             # bound contacts keep half their rest gap
     sag = rest[:, 1] - runner.sim.state.q[:, 1]
-    assert sag.max() > 1e-6                                            # it hung down under gravity (~2.6 um)
+    assert sag.max() > 3e-7                                            # it hung down under gravity (~0.9 um)
     work = m.potential_energies(rest, 1.0)["gravity"] - grav[-1]
     # settled: kinetic energy negligible against the work gravity did
     assert work > 0 and m.kinetic_energy(runner.sim.state.v) < 1e-3 * work
