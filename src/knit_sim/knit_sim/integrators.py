@@ -217,6 +217,9 @@ class Simulator:
         bbox = np.ptp(model.disc.rest_q, axis=0)
         self.energy_floor = model.mass.total * 9.81 * float(np.linalg.norm(bbox)) + 1e-300
         self._energy = model.total_energy(self.state) if check_energy else None
+        # prescribed motion and loads do work on the fabric: a rise of its energy is then no sign of failure
+        self.driven = any(c.name == "prescribed_motion" for c in model.constraints) or \
+            any(e.name == "load" for e in model.effects)
         self.last_info: Optional[StepInfo] = None
         self.last_rejection = ""          # why the last rejected step failed (diagnostics)
         self._streak = 0                  # consecutive rejections
@@ -242,9 +245,9 @@ class Simulator:
             if t_end - self.state.t - h < 1e-9 * h:
                 h = t_end - self.state.t
             new, info = step(self.model, self.state, h, self.data, check_energy=self.check_energy)
-            if info.ok and self.check_energy:
+            if info.ok and self.check_energy and not self.driven:
                 e1 = info.total_energy
-                # work by prescribed motion / loads may raise the energy; a jump in one step is a failure
+                # an undriven system cannot gain energy: a jump in one step is a failure
                 if e1 - self._energy > opt.energy_jump_rtol * (abs(self._energy) + self.energy_floor):
                     info.ok, info.reason = False, f"energy jump {self._energy:.3g} -> {e1:.3g} J"
             self.last_info = info

@@ -1,4 +1,4 @@
-"""Every shipped scene for 120 s of simulated time (rib_stretch for its own duration) in process, as the sim
+"""Every shipped scene for 120 s of simulated time (rib_stretch: 120 back-and-forth extensions) in process, as the sim
 node runs it (SimRunner on the scene's own rest state): no rejected step and steps == T / dt.
 
 Asserted on step counts, never on wall time. Bounded: the step floor is set to the nominal dt, so the first
@@ -16,7 +16,7 @@ from knit_sim.scene import load_scene
 
 T_LONG = 120.0
 SCENES = {"hanging_swatch": T_LONG, "drape_jersey": T_LONG, "drape_rib1x1": T_LONG, "cable_swatch": T_LONG,
-          "rib_stretch": None}       # None: the scene's own duration (the pull would tear a real rib past it)
+          "rib_stretch": T_LONG, "follow_machine": None}   # None: the machine knits it (not a long-run scene)
 
 
 def _runner(name, T):
@@ -35,7 +35,7 @@ def _runner(name, T):
     return r, scene
 
 
-@pytest.mark.parametrize("name", sorted(SCENES))
+@pytest.mark.parametrize("name", sorted(n for n, T in SCENES.items() if T))
 def test_scene_runs_its_long_duration_without_a_rejected_step(name):
     r, scene = _runner(name, SCENES[name])
     T, dt = scene.duration, r.sim.dt
