@@ -193,6 +193,9 @@ def step(model: Model, state: State, dt: float, data: Optional[SolverData] = Non
     return new, info
 
 
+MAX_SUBSTEPS = 10_000   # explicit sub-steps per nominal step before the explicit integrator is refused
+
+
 class Simulator:
     """Adaptive wrapper: advance(duration) sub-steps at the nominal dt; a failed step (Newton failure, non-finite
     state, or an energy jump above options.energy_jump_rtol) is retried with dt/2; after options.max_rejections
@@ -240,8 +243,13 @@ class Simulator:
             if deadline is not None and time.perf_counter() > deadline:
                 break
             h = min(self.h, t_end - self.state.t)
-            if self.model.integrator == "symplectic_euler":
-                h = min(h, 0.9 * stable_dt(self.model, self.data))     # explicit: sub-step, never blow up
+            if self.model.integrator == "symplectic_euler":         # explicit: sub-step, never blow up
+                h_stable = 0.9 * stable_dt(self.model, self.data)
+                if self.dt > MAX_SUBSTEPS * h_stable:
+                    raise ModelError(f"symplectic_euler would need {self.dt / h_stable:.3g} sub-steps of "
+                                     f"{h_stable:.3g} s for each step of {self.dt:g} s (limit {MAX_SUBSTEPS}): "
+                                     f"use an implicit integrator")
+                h = min(h, h_stable)
             if t_end - self.state.t - h < 1e-9 * h:
                 h = t_end - self.state.t
             new, info = step(self.model, self.state, h, self.data, check_energy=self.check_energy)

@@ -100,3 +100,35 @@ def test_iteration_matrices_are_psd_where_the_energy_is_not_convex():
     psd = m.hessian(q, ctx, psd=True).toarray()
     assert np.linalg.eigvalsh(exact).min() < -1e-6 * np.abs(exact).max()
     assert np.linalg.eigvalsh(psd).min() >= -1e-9 * np.abs(psd).max()
+
+
+def test_a_scene_shifted_by_kilometres_moves_the_same_and_a_settled_one_stays_put():
+    from knit_sim import Material, Yarn
+    from knit_sim.synthetic import binding_spec, jersey_like, spring_spec
+    yarns, b = jersey_like(4, 4)
+
+    def model(shift, integrator="bdf2"):
+        ys = [Yarn(y.points + shift, y.tension, y.radius, y.linear_density) for y in yarns]
+        return Model(ys, Material(EA=20.0, EI=5e-8),
+                     ["gravity", "stretching", "bending", binding_spec(b), spring_spec(b),
+                      {"name": "damping", "relaxation_time": 1e-3}, {"name": "air_drag", "rate": 5.0},
+                      {"name": "pins", "points": list(range(yarns[0].points.shape[0]))}], integrator)
+    motions = {}
+    for shift in (0.0, 5e3):                                 # m: 5 km from the origin
+        m = model(shift)
+        sim = Simulator(m, dt=0.02)
+        sim.advance(0.5)
+        assert sim.rejections == 0
+        motions[shift] = sim.state.q - m.disc.rest_q
+    d0, d1 = motions[0.0], motions[5e3]
+    # the same motion, up to the round-off of positions 5e3 m from the origin
+    assert np.abs(d0).max() > 1e-7 and np.abs(d1 - d0).max() < 1e-3 * np.abs(d0).max()
+    m = model(0.0)
+    sim = Simulator(m, dt=0.02)
+    sim.advance(3.0)                                         # settle
+    for integrator in ("implicit_euler", "bdf2", "implicit_midpoint"):
+        mi = model(0.0, integrator)
+        settled = State(sim.state.q, np.zeros_like(sim.state.q), 0.0, aux=sim.state.aux)
+        si = Simulator(mi, settled, dt=0.02)
+        si.advance(0.2)
+        assert si.rejections == 0 and np.abs(si.state.q - settled.q).max() < 1e-2 * np.abs(d0).max(), integrator
