@@ -31,6 +31,8 @@ from knit_ros import limits as budgets
 from knit_ros import topics as _topics  # the graph's topic names and QoS, plain data
 
 APP_ID = 'knit_twin'
+# SimDiagnostics.effect_names ends with the solver's phases (knit_sim.newton.SolverData.PHASES)
+SOLVER_PHASES = ('assembly', 'factorization', 'solve', 'line_search', 'linear_solve')
 
 TOPIC_TOPOLOGY = _topics.TOPOLOGY
 TOPIC_REST = _topics.REST_STATE
@@ -401,7 +403,8 @@ class SceneLogger:
             self.sim_time = float(msg.sim_time)
         self._stamp()
         for name, e in zip(names, energy):
-            self.rec.log(f'/stats/energy/{entity_name(name)}', rr.Scalars(float(e)))
+            if name not in SOLVER_PHASES:          # the solver's phases carry a cost, no energy
+                self.rec.log(f'/stats/energy/{entity_name(name)}', rr.Scalars(float(e)))
         cost = _np(msg.effect_time, np.float64)
         if len(cost) == len(names):  # what each effect (and the solver) costs per step, s
             for name, c in zip(names, cost):
