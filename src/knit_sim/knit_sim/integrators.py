@@ -113,10 +113,19 @@ def _implicit(model: Model, data: SolverData, state: State, h: float, method: st
     q0, v0, t0 = state.q, state.v, state.t
     info = StepInfo(False, h, method=method)
     c = model.constraint_target(t0 + h)
+    qm = vm = hm = None
     if method == "bdf2" and (state.prev_q is None or state.prev_dt is None):
-        method = info.method = "bdf2(start: implicit_euler)"
-    if method == "bdf2":
+        F0 = model.evaluate(q0, StepContext.explicit(t0, state.v, aux))[1]
+        if not np.any(state.v) and np.abs(F0).max() <= 1e-9 * 9.81 * model.mass.total:   # round-off, not a load
+            # at rest and unloaded (a fresh start: the gravity ramp begins at 0): the history (q0, 0) is exact, and
+            # BDF2 starts at once with the factor it keeps using
+            qm, vm, hm = q0, state.v, h
+            info.method = "bdf2(start: at rest)"
+        else:
+            method = info.method = "bdf2(start: implicit_euler)"
+    elif method == "bdf2":
         qm, vm, hm = state.prev_q, state.prev_v, state.prev_dt
+    if method == "bdf2":
         w = h / hm
         a1, a2, den = (1 + w) ** 2, w * w, 1 + 2 * w
         h_e = h * (1 + w) / den

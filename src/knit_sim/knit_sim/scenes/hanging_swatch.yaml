@@ -25,6 +25,6 @@ integrator:
   dt: 0.05                      # s
   rtol: 1.0e-3                  # Newton stops when its error estimate is below 1e-3 of the step's displacement
 run:
-  duration: 20.0                # s of simulated time
+  duration: 120.0               # s of simulated time (0 = until stopped)
   output_rate: 30.0             # Hz
   real_time_factor: 1.0
