@@ -37,6 +37,10 @@ class Verdict:
 class Twin:
     def __init__(self, profile: MachineProfile | None = None, source: str = "machine"):
         self.source = source
+        # Events met before the job's MachineInfo (DDS delivers each topic on its own: the latched info can come
+        # after the first passes): applied under the default profile, kept, and replayed once the info comes.
+        self._before_info: list[Event] | None = None if profile else []
+        self._info_key = None
         self.reset(profile or MachineProfile())
 
     def reset(self, profile: MachineProfile):
@@ -61,10 +65,11 @@ class Twin:
     def feed(self, ev: Event) -> list[Verdict]:
         """Take one event (any order); apply every event that is now in sequence."""
         if ev.kind == "info":
-            self.reset(MachineProfile.from_info(ev.data))
-            return []
+            return self._info(ev)
         if ev.kind not in SEQUENCED:
             return []
+        if self._before_info is not None and len(self._before_info) < MAX_PENDING:
+            self._before_info.append(ev)
         seq = ev.seq
         if seq < self.next_seq:
             return []  # a duplicate (a replayed or re-sent event)
@@ -73,6 +78,16 @@ class Twin:
         if len(self.pending) > MAX_PENDING:
             return out + self.skip_gap()
         return out + self._drain()
+
+    def _info(self, ev: Event) -> list[Verdict]:
+        """A new job (or machine) starts the twin over; the same info delivered again changes nothing."""
+        key = (repr(sorted(ev.data.items())), ev.t)
+        if key == self._info_key:
+            return []
+        self._info_key = key
+        early, self._before_info = self._before_info or [], None
+        self.reset(MachineProfile.from_info(ev.data))
+        return self.feed_all(early)
 
     def skip_gap(self) -> list[Verdict]:
         """Give up waiting for the missing events: continue at the first one held."""

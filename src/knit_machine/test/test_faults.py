@@ -81,6 +81,26 @@ def test_events_out_of_order_and_duplicated_give_the_same_twin():
     assert kt.same_fabric(shuffled.topology, twin.topology)
 
 
+def test_events_before_their_machine_info_are_replayed_under_it():
+    # DDS delivers each topic on its own: the latched MachineInfo can come after the first rows of the job
+    program = P.from_knitout(rib2x2_knitout())
+    _, twin, events, _, _ = knit(program)
+    info = [e for e in events if e.kind == "info"]
+    seq = [e for e in events if "seq" in e.data]
+    from knit_machine.growth import Twin
+    late = Twin()
+    early_rows = [v for v in late.feed_all(seq[: len(seq) // 2]) if v.kind == "row"]
+    assert early_rows, "the first half of the job grows rows before the info comes"
+    rows = [v for v in late.feed_all(info + info + seq[len(seq) // 2:]) if v.kind == "row"]
+    assert kt.same_fabric(late.topology, twin.topology) and late.rows_done == twin.rows_done
+    assert late.profile == twin.profile
+    assert len(rows) == twin.rows_done, "the replayed rows are published again, the same info twice changes nothing"
+    # a new job (another info) starts over
+    from knit_machine.events import Event
+    again = Event("info", dict(info[0].data, model="other"), info[0].t + 1.0)
+    assert late.feed(again) == [] and late.rows_done == 0 and late.profile.model == "other"
+
+
 def test_an_impossible_operation_is_reported_and_skipped():
     from knit_machine.events import Event
     from knit_machine.growth import Twin
