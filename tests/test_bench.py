@@ -7,7 +7,7 @@ import sys
 import pytest
 
 SUBCOMMANDS = {"accuracy": ["accuracy_analytic.png", "accuracy_spatial.png", "accuracy_jersey.png"],
-               "perf": ["perf_scaling.png"], "effects": ["effects_share.png"], "latency": ["latency_edits.png"]}
+               "perf": ["perf_scaling.png"], "fabric": ["fabric_tensile.png"], "effects": ["effects_share.png"], "latency": ["latency_edits.png"]}
 
 
 @pytest.mark.parametrize("sub", sorted(SUBCOMMANDS))

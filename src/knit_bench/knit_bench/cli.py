@@ -1,4 +1,4 @@
-"""`knit bench accuracy|perf|effects|latency [--quick] [--out DIR]`: writes DIR/<name>.md and DIR/<name>_*.png
+"""`knit bench accuracy|perf|effects|fabric|latency [--quick] [--out DIR]`: writes DIR/<name>.md and DIR/<name>_*.png
 (default docs/bench), each stamped with the machine and the exact command; progress on the terminal."""
 from __future__ import annotations
 
@@ -10,6 +10,7 @@ SUBCOMMANDS = {
     "accuracy": "work-precision diagrams: error against wall time (integrators, dt, Newton tol, spatial choices)",
     "perf": "cost per step and real-time factor for jersey swatches 5x5..100x100, by effect and solver phase",
     "effects": "each effect's share of step time on every shipped scene, and the speed-up from leaving it out",
+    "fabric": "jersey tensile tests (course, wale; sliding off and on) against measured force per width",
     "latency": "pattern save -> topology -> rest state -> first yarn state, distribution over repeated edits",
 }
 

@@ -119,13 +119,19 @@ class Stretching(_SegmentEffect):
     displacements and rotation invariant. scale multiplies EA (e.g. to soften for relaxation).
     gauss: Gauss points per segment for this energy (default 4, as the mass matrix). Fewer points soften the
     locking of nearly inextensible yarn but 2 points leave hourglass modes (measured: BDF2's convergence order
-    drops to 1 at coarse steps), so the default stays at 4."""
+    drops to 1 at coarse steps), so the default stays at 4.
+    hessian: "projected" (default; compressed Gauss points lose their negative transverse stiffness, so the
+    iteration matrix is PSD) or "exact" (kept: Newton's convergence stays fast through a buckling fabric, e.g. the
+    compressed wales of a course-direction tensile test, where the projected one crawls and steps get rejected)."""
 
     name = "stretching"
 
-    def __init__(self, model, scale: float = 1.0, gauss: int = 4):
+    def __init__(self, model, scale: float = 1.0, gauss: int = 4, hessian: str = "projected"):
         super().__init__(model)
         scale = _nonneg(self.name, "scale", scale)
+        if hessian not in ("projected", "exact"):
+            raise ModelError(f"stretching: hessian must be 'projected' or 'exact', got {hessian!r}")
+        self.exact = hessian == "exact"
         from .model import SegmentQuadrature
         self.quad = qd = SegmentQuadrature.of(self.disc, gauss)
         self.EAdl = (scale * model.EA)[:, None] * qd.dl          # (S,G) N m
@@ -148,7 +154,7 @@ class Stretching(_SegmentEffect):
 
     def hessian(self, q, ctx, psd=False):
         a, eps = self.strain(q)
-        e = np.maximum(eps, 0.0) if psd else eps
+        e = np.maximum(eps, 0.0) if psd and not self.exact else eps
         Ha = self.kS[..., None, None] * (np.einsum("sgi,sgj->sgij", a, a) / self.a0sq[..., None, None]
                                          + e[..., None, None] * np.eye(3))
         return self._assemble(_tangent_hessian_blocks(self.quad.W1, Ha))
@@ -467,13 +473,17 @@ class Contact(Effect):
 class Bindings(ConstraintEffect):
     """Stitch bindings (Bindings.msg sparse rows): constraint k is sum weight[m] q[point_index[m]] = 0 for
     m in [row_offsets[k], row_offsets[k+1]), the same weights for x, y, z. Holonomic and linear, so G is
-    constant. Drift control: the integrators enforce G q = c at the POSITION level in every step (a KKT
-    solve, exact for linear constraints, SHAKE-like), so no Baumgarte term is needed and the residual stays
-    at round-off. Spring arrays are accepted and ignored (see orientation_springs)."""
+    constant between slips. Drift control: the integrators enforce G q = c at the POSITION level in every step
+    (a KKT solve, exact for linear constraints, SHAKE-like), so no Baumgarte term is needed and the residual stays
+    at round-off. Spring arrays are accepted and ignored (see orientation_springs).
+
+    sliding=True (with the rows' contact_yarn_a/contact_segment_a/contact_u_a): the pulled-through yarn slides
+    through the binding with Coulomb friction coefficient `friction` (knit_sim.sliding)."""
 
     name = "bindings"
 
-    def __init__(self, model, row_offsets, point_index, weight, rest_tolerance: float = 1e-9, **_springs):
+    def __init__(self, model, row_offsets, point_index, weight, rest_tolerance: float = 1e-9, sliding: bool = False,
+                 friction: float = 0.3, contact_yarn_a=None, contact_segment_a=None, contact_u_a=None, **_springs):
         off, idx, w, row = _rows_from_offsets(self.name, row_offsets, point_index, weight, model, "")
         n = off.size - 1
         self.G = sp.csr_matrix((w, (row, idx)), shape=(n, model.n_points))
@@ -483,6 +493,36 @@ class Bindings(ConstraintEffect):
             k = int(np.argmax(res))
             raise ModelError(f"bindings: constraint {k} does not hold at rest (residual {res[k]:.3g} m)")
         self._zero = np.zeros((n, 3))
+        self.slider = None
+        if sliding:
+            sizes = np.diff(off)
+            if n and np.any(sizes != sizes[0]):
+                raise ModelError("bindings: sliding needs rows of equal length (contact point + frame)")
+            from .sliding import Slider
+            k = int(sizes[0]) if n else 9
+            self.slider = Slider(model, idx.reshape(n, k), w.reshape(n, k), contact_yarn_a, contact_segment_a,
+                                 contact_u_a, float(friction))
+
+    def without_rows(self, drop: np.ndarray) -> "Bindings":
+        """This binding set without the rows `drop` (bool per row): rows among clamped points only are implied by
+        the clamps, and kept they would make the constraint set redundant (a singular KKT matrix)."""
+        import copy
+        keep = ~np.asarray(drop, dtype=bool)
+        new = copy.copy(self)
+        new.G, new._zero = self.G[keep], self._zero[keep]
+        new.dropped = int((~keep).sum())
+        if self.slider is not None:
+            new.slider = self.slider.subset(keep)
+        return new
+
+    def slid(self, sigma, n_points: int) -> "Bindings":
+        """This binding set with its contact points moved to sigma (sliding): a new effect, this one unchanged."""
+        import copy
+        new = copy.copy(self)
+        new.slider = copy.copy(self.slider)
+        new.slider.sigma = np.asarray(sigma, dtype=float)
+        new.G = self.slider.matrix(new.slider.sigma, n_points)
+        return new
 
     def target(self, t):
         return self._zero

@@ -235,6 +235,16 @@ class Simulator:
         self.last_info: Optional[StepInfo] = None
         self.last_rejection = ""          # why the last rejected step failed (diagnostics)
         self._streak = 0                  # consecutive rejections
+        self._slide_cache: dict = {}      # G G^T factor of the current binding set (sliding)
+
+    def _slide(self, h):
+        from .sliding import slide
+        t0 = time.perf_counter()
+        model = slide(self.model, self.state, h, self._slide_cache)
+        if model is not self.model:
+            self.model = model
+            self.data.rebind(model)
+        self.data.timers["sliding"] = self.data.timers.get("sliding", 0.0) + time.perf_counter() - t0
 
     @property
     def timers(self):
@@ -280,6 +290,8 @@ class Simulator:
             self.state = new
             self.steps += 1
             self._streak = 0
+            if self.model.sliding is not None:
+                self._slide(h)
             if self.steps > 1:
                 self.max_step_wall = max(self.max_step_wall, info.wall)
             if self.check_energy:

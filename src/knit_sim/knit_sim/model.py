@@ -282,6 +282,8 @@ class Model:
         if dup:
             raise ModelError(f"effect(s) listed twice: {sorted(dup)}")
         self.stateful = [e for e in self.effects if getattr(e, "stateful", False)]
+        self._drop_implied_bindings()
+        self.sliding = next((c for c in self.constraints if getattr(c, "slider", None) is not None), None)
         self._build_constraints()
         # a length scale for round-off allowances: positions far from the origin carry absolute round-off
         self.position_scale = max(1.0, float(np.abs(self.disc.rest_q).max()))
@@ -295,6 +297,35 @@ class Model:
         else:
             self.G = sp.csr_matrix((0, self.n_points))
         self.G3 = sp.kron(self.G, sp.identity(3), format="csr") if self.n_constraints else None
+
+    def _drop_implied_bindings(self):
+        held = np.zeros(self.n_points, bool)
+        for c in self.constraints:
+            if c.name == "prescribed_motion":
+                held[c.points] = True
+            elif c.name == "pins":
+                single = np.diff(c.G.indptr) == 1          # a pinned point (not a clamp's tangent row)
+                held[c.G.indices[c.G.indptr[:-1][single]]] = True
+        self.held = held                                  # points a pin or a prescribed motion moves
+        if not held.any():
+            return
+        for i, c in enumerate(self.constraints):
+            if c.name == "bindings" and c.G.shape[0]:
+                G = c.G.tocsr()
+                free = np.add.reduceat((~held[G.indices]).astype(np.int64), G.indptr[:-1])
+                drop = (free == 0) & (np.diff(G.indptr) > 0)
+                if drop.any():
+                    self.constraints[i] = c.without_rows(drop)
+
+    def rebound(self, old, new) -> "Model":
+        """This model with constraint effect `old` replaced by `new` (sliding bindings): a shallow copy sharing
+        discretization, mass matrix and effects; only the constraint matrix is rebuilt."""
+        import copy
+        m = copy.copy(self)
+        m.constraints = [new if c is old else c for c in self.constraints]
+        m.sliding = new if self.sliding is old else self.sliding
+        m._build_constraints()
+        return m
 
     def constraint_target(self, t: float) -> np.ndarray:
         """c(t) (m, 3): the right-hand side of G q = c(t)."""

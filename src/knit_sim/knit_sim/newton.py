@@ -41,12 +41,20 @@ class SolverData:
         self.model = model
         self.timers: dict[str, float] = {p: 0.0 for p in self.PHASES}
         self.timers.update({e.name: 0.0 for e in model.effects})
+        if model.sliding is not None:
+            self.timers["sliding"] = 0.0
         self.counters = {"factorizations": 0, "solves": 0, "force_evaluations": 0, "newton_iterations": 0,
-                         "refreshes": 0, "line_search_cuts": 0}
+                         "refreshes": 0, "line_search_cuts": 0, "rebinds": 0}
         self.kkt = None              # KKTFactor of the current iteration matrix
         self.H = None                # the PSD Hessian it was built from (refactor on an h_e change, no reassembly)
         self._mass_kkt = None
         self.stable_dt = None        # explicit stability limit (s), estimated on first use
+
+    def rebind(self, model) -> None:
+        """Go on with `model`, a re-bound copy of this one (new constraint matrix): the stored Hessian stays valid,
+        the factorizations do not."""
+        self.model, self.kkt, self._mass_kkt = model, None, None
+        self.counters["rebinds"] += 1
 
     # -- linear algebra --------------------------------------------------------------------------------------------
     def factor(self, A: sp.spmatrix, what: str):

@@ -13,7 +13,8 @@ import numpy as np
 
 from .errors import KnitSimError, ModelError, SimulationError
 from .integrators import Simulator
-from .interop import BINDING_FIELDS, SPRING_FIELDS
+from .interop import BINDING_FIELDS, SLIDING_FIELDS, SPRING_FIELDS
+from .sliding import constraint_multipliers
 from .material import Material, Yarn
 from .model import INTEGRATORS, IntegratorOptions, Model, State
 from .newton import SolverData
@@ -77,7 +78,9 @@ class RestInput:
     def select(self, selector) -> np.ndarray:
         """Global control point indices named by a selector:
         'top_row' / 'bottom_row' (every control point of the stitches of the last / first row),
-        {'rows': [r, ...]} (negative counts from the top), {'points': [i, ...]}, 'all'."""
+        'left_column' / 'right_column' (of the stitch with the least / greatest mean x in every row: the edge
+        wales, for a course-direction clamp), {'rows': [r, ...]} (negative counts from the top),
+        {'points': [i, ...]}, 'all'."""
         if selector == "all":
             return np.arange(self.points.shape[0])
         if isinstance(selector, dict) and set(selector) == {"points"}:
@@ -85,6 +88,16 @@ class RestInput:
         if self.stitch_row.size == 0:
             raise ModelError(f"selector {selector!r} needs stitches in the rest state")
         top, bottom = int(self.stitch_row.max()), int(self.stitch_row.min())
+        base = self.point_offsets[self.stitch_yarn]
+        first, stop = base + self.stitch_segment_begin, base + self.stitch_segment_end + 3
+        if selector in ("left_column", "right_column"):
+            csum = np.concatenate([np.zeros((1, 3)), np.cumsum(self.points, axis=0)])
+            x = (csum[stop, 0] - csum[first, 0]) / np.maximum(stop - first, 1)         # mean x of each stitch
+            sign = 1.0 if selector == "left_column" else -1.0
+            order = np.lexsort((sign * x, self.stitch_row))
+            rows_sorted = self.stitch_row[order]
+            k = order[np.r_[True, rows_sorted[1:] != rows_sorted[:-1]]]                  # first of every row
+            return np.unique(np.concatenate([np.arange(a, b) for a, b in zip(first[k], stop[k])]))
         if selector == "top_row":
             rows = [top]
         elif selector == "bottom_row":
@@ -92,14 +105,13 @@ class RestInput:
         elif isinstance(selector, dict) and set(selector) == {"rows"}:
             rows = [int(r) if int(r) >= 0 else top + 1 + int(r) for r in selector["rows"]]
         else:
-            raise ModelError(f"unknown selector {selector!r} (top_row, bottom_row, all, {{rows: [...]}}, "
+            raise ModelError(f"unknown selector {selector!r} (top_row, bottom_row, left_column, right_column, all, "
+                             f"{{rows: [...]}}, "
                              f"{{points: [...]}})")
         k = np.isin(self.stitch_row, rows)
         if not k.any():
             raise ModelError(f"selector {selector!r}: no stitch in rows {rows}")
-        base = self.point_offsets[self.stitch_yarn[k]]
-        a, b = base + self.stitch_segment_begin[k], base + self.stitch_segment_end[k] + 3
-        return np.unique(np.concatenate([np.arange(s, e) for s, e in zip(a, b)]))
+        return np.unique(np.concatenate([np.arange(a, b) for a, b in zip(first[k], stop[k])]))
 
 
 # -- rest-state bindings check (issue 13): sparse rows of the Bindings message, vectorized -------------------------
@@ -144,6 +156,8 @@ def build_model(rest: RestInput, scene: Scene) -> tuple[Model, dict]:
         params = dict(e.params)
         if e.name in _FROM_BINDINGS:
             arrays = {k: rest.bindings.get(k) for k in _FROM_BINDINGS[e.name]}
+            if e.name == "bindings" and params.get("sliding"):
+                arrays.update({k: rest.bindings.get(k) for k in SLIDING_FIELDS})
             missing = [k for k, v in arrays.items() if v is None or len(v) == 0]
             if e.name == "bindings" and missing:
                 raise SceneError(f"the rest state has no binding constraints ({', '.join(missing)} empty)",
@@ -222,7 +236,7 @@ class SimRunner:
         self.failed: str = ""
         self._debt = 0.0          # sim time owed by advance_paced (s)
         self.lag = 0.0            # sim time dropped because the sim could not keep up (s)
-        self._gg = None           # (model, splu of G G^T) for reaction forces
+        self._gg: dict = {}       # G G^T factor of the current model (reaction forces)
         self._window = {"sim": 0.0, "wall": 0.0, "steps": 0, "timers": {}}
 
     # -- model lifecycle ---------------------------------------------------------------------------------------
@@ -309,6 +323,7 @@ class SimRunner:
             self.failed = str(exc)
             raise
         finally:
+            self.model = self.sim.model       # sliding bindings re-bind the model as they slip
             w = self._window
             w["wall"] += time.perf_counter() - t0
             w["steps"] += self.sim.steps - steps0
@@ -374,16 +389,12 @@ class SimRunner:
     def reaction_forces(self) -> dict:
         """Total force (N, (3,)) that each pins / prescribed_motion effect applies to the fabric, quasi-static:
         the constraint forces G^T lambda balance the generalized forces Q, lambda from (G G^T) lambda = -G Q
-        (G G^T is constant: factorized once per model)."""
-        from scipy.sparse.linalg import splu
-
+        (G G^T factorized once per model)."""
         m, s = self.model, self.sim.state
         wanted = [c for c in m.constraints if c.name in ("pins", "prescribed_motion")]
         if not wanted:
             return {}
-        if self._gg is None or self._gg[0] is not m:
-            self._gg = (m, splu((m.G @ m.G.T).tocsc()))
-        lam = self._gg[1].solve(np.asarray(m.G @ (-m.force(s.q, s.v, s.t, m.aux_of(s)))))
+        lam = constraint_multipliers(m, s.q, s.v, s.t, m.aux_of(s), self._gg)
         out, row = {}, 0
         for c in m.constraints:
             n = c.G.shape[0]

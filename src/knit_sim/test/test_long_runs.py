@@ -16,7 +16,7 @@ from knit_sim.scene import load_scene
 
 T_LONG = 120.0
 SCENES = {"hanging_swatch": T_LONG, "drape_jersey": T_LONG, "drape_rib1x1": T_LONG, "cable_swatch": T_LONG,
-          "rib_stretch": T_LONG, "follow_machine": None}   # None: the machine knits it (not a long-run scene)
+          "rib_stretch": T_LONG, "tensile_jersey_wale": T_LONG, "follow_machine": None}   # None: the machine knits it (not a long-run scene)
 
 
 def _runner(name, T):
