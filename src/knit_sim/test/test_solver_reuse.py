@@ -13,6 +13,17 @@ def swatch(integrator="implicit_euler", **opt):
     return m
 
 
+def pulled(m, factor):
+    """The swatch's rest state stretched (factor > 1) or compressed downwards from its top row, made admissible:
+    released from there, the step starts far from its quasi-static solution."""
+    from knit_sim.integrators import project
+    q = m.disc.rest_q.copy()
+    top = q[:, 2].max()
+    q[:, 2] = top + factor * (q[:, 2] - top)
+    q = project(m, q, m.constraint_target(0.0))
+    return State(q, np.zeros_like(q), 0.0)
+
+
 def test_round_off_in_dt_does_not_refactorize():
     m = swatch()
     data = SolverData(m)
@@ -31,24 +42,84 @@ def test_constant_dt_factors_once_and_a_new_dt_reuses_the_hessian():
     s = m.initial_state()
     for _ in range(10):
         s, info = step(m, s, 0.01, data)
-        assert info.ok, info.reason and info.constraint_residual < 1e-12
+        assert info.ok, info.reason
+        assert info.constraint_residual < 1e-12
     assert data.counters["factorizations"] == 1 and data.counters["refreshes"] == 1
     s, info = step(m, s, 0.005, data)                      # an h_e change refactors M + h_e^2 H, no reassembly
     assert info.ok and data.counters["factorizations"] == 2 and data.counters["refreshes"] == 1
 
 
-@pytest.mark.parametrize("policy,check", [("never", lambda c, it: c["factorizations"] == 1),
-                                          ("always", lambda c, it: c["refreshes"] >= it)])
-def test_refresh_policy_is_what_the_option_says(policy, check):
-    m = swatch(refresh=policy, rtol=1e-8)
+def test_a_slow_contraction_refreshes_the_factor_unless_the_policy_says_never():
+    runs = {}
+    for policy in ("slow", "never", "always"):
+        m = swatch(refresh=policy, rtol=1e-8)
+        data = SolverData(m)
+        _, info = step(m, pulled(m, 1.002), 0.01, data)
+        runs[policy] = info, data.counters
+    (slow, c_slow), (never, c_never), (always, c_always) = runs["slow"], runs["never"], runs["always"]
+    # slow: the reused factor contracts too slowly here, so it is rebuilt at the iterate, and the step converges
+    assert slow.ok and slow.jacobian_refreshes > 0 and c_slow["refreshes"] == 1 + slow.jacobian_refreshes
+    assert c_slow["factorizations"] == c_slow["refreshes"]
+    # never: the first factor is the only one, whatever the contraction
+    assert c_never["refreshes"] == 1 and c_never["factorizations"] == 1 and never.jacobian_refreshes == 0
+    # always: one reassembly and factorization per iteration after the first, fused one
+    assert always.ok and c_always["refreshes"] == always.newton_iterations
+    assert c_always["factorizations"] == c_always["refreshes"]
+
+
+def test_the_factored_matrix_is_m_plus_h2_times_the_psd_hessian_at_the_step_start():
+    from scipy.sparse.linalg import lsqr
+    m = swatch(refresh="never")
+    start, h = pulled(m, 0.998), 0.01              # compressed: the exact Hessian is not the PSD one
     data = SolverData(m)
-    s = m.initial_state()
-    iters = 0
-    for _ in range(5):
+    _, info = step(m, start, h, data)
+    assert info.ok, info.reason
+    ctx = StepContext.implicit_step(h, start.q, h, m.aux_of(start))   # implicit Euler's context of this step
+    psd, exact = m.hessian(start.q, ctx, psd=True), m.hessian(start.q, ctx, psd=False)
+    scale = np.abs(psd).max()
+    assert np.abs(exact - psd).max() > 1e-6 * scale
+    assert np.abs(data.H - psd).max() <= 1e-12 * scale
+    # the KKT factor solves [[M + h^2 H, G^T], [G, 0]] [dx; mu] = [-r; 0] with that H
+    r = np.random.default_rng(0).standard_normal(start.q.shape)
+    dx = data.kkt.solve(r).ravel()
+    J = m.mass.kron3() + h * h * psd
+    assert np.abs(m.G3 @ dx).max() <= 1e-12 * np.abs(dx).max()
+    res = J @ dx + r.ravel()                       # = G^T mu: in the range of G^T
+    mu = lsqr(m.G3.T, res, atol=1e-15, btol=1e-15, iter_lim=10000)[0]
+    assert np.abs(res - m.G3.T @ mu).max() <= 1e-8 * np.abs(r).max()
+
+
+def test_a_settled_step_is_one_fused_iteration_one_solve_and_no_new_factor():
+    m = swatch()
+    sim = Simulator(m, dt=0.02)
+    sim.advance(2.0)                                       # settle
+    data, s = SolverData(m), sim.state
+    s, info = step(m, s, 0.02, data)
+    before = dict(data.counters)
+    for _ in range(3):
         s, info = step(m, s, 0.02, data)
+        assert info.ok and info.newton_iterations == 1, info.reason
+    done = {k: data.counters[k] - before[k] for k in before}
+    assert done["solves"] == 3 and done["factorizations"] == 0 and done["refreshes"] == 0
+
+
+def test_the_first_solve_also_moves_the_prescribed_points_to_their_target():
+    # the predictor q0 + h v0 of a fabric at rest leaves the prescribed points where they were: the fused first
+    # iteration carries the constraint correction, so every step ends exactly on the moving target
+    from knit_sim import Material
+    from knit_sim.synthetic import binding_spec, jersey_like
+    yarns, b = jersey_like(3, 3)
+    n0 = yarns[0].points.shape[0]
+    m = Model(yarns, Material(EA=20.0, EI=5e-8), ["stretching", "bending", binding_spec(b),
+              {"name": "prescribed_motion", "points": list(range(n0)), "velocity": [0.0, 0.0, 0.05]}])
+    data, s = SolverData(m), m.initial_state()
+    for _ in range(3):
+        solves = data.counters["solves"]
+        s, info = step(m, s, 0.01, data)
         assert info.ok, info.reason
-        iters += info.newton_iterations - 1               # iterations after the first, fused one
-    assert check(data.counters, iters)
+        assert info.constraint_residual < 1e-12
+        assert data.counters["solves"] - solves <= info.newton_iterations + 1   # no separate projection solve
+    np.testing.assert_allclose(s.q[:n0, 2] - m.disc.rest_q[:n0, 2], 3 * 0.01 * 0.05, atol=1e-12)
 
 
 def test_stopping_test_is_relative_to_the_step_displacement():
