@@ -11,6 +11,8 @@ from knit_interfaces.msg import Status
 
 from .qos import STATUS, STATUS_QOS, WATCH, WATCH_LEASE, leased
 
+_LEVELS = {"ok": Status.OK, "warn": Status.WARN, "error": Status.ERROR}
+
 
 class StatusReporter:
     """Publishes a node's verdicts on the shared status topic (latched with a history) and logs them.
@@ -38,6 +40,13 @@ class StatusReporter:
             logger.error(text)
         self.last = msg
         return msg
+
+    def verdict(self, v) -> Status | None:
+        """Report a library's verdict (level 'ok' / 'warn' / 'error', code, text, source, generation; duck-typed,
+        e.g. knit_sim.runner.Verdict); None reports nothing."""
+        if v is None:
+            return None
+        return self.report(_LEVELS[v.level], v.code, v.text, source=v.source, generation=v.generation)
 
     def ok(self, message: str, **kw):
         return self.report(Status.OK, "ok", message, **kw)

@@ -12,7 +12,7 @@ import copy
 from rclpy.duration import Duration
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile, ReliabilityPolicy
 
-from .topics import (MARKERS, PATTERN_TEXT, QOS, REST_STATE, SIM_DIAGNOSTICS, STATUS,  # noqa: F401 - re-exported
+from .topics import (CLOCK, MARKERS, PATTERN_TEXT, QOS, REST_STATE, SIM_DIAGNOSTICS, STATUS,  # noqa: F401 - re-exported
                      STATUS_HISTORY, TOPOLOGY, YARN_STATE, YARN_STATE_THIN)
 from . import topics as _t
 
@@ -33,6 +33,7 @@ def profile(p: dict) -> QoSProfile:
 LATCHED = profile(_t.LATCHED)
 STATUS_QOS = profile(_t.STATUS_LATCHED)   # /knit/status: latched with a history, for publishers and subscribers
 STREAM = profile(_t.STREAM)
+EVENTS = profile(_t.EVENTS)
 # A PublisherWatch's side subscription: matches every leased publisher whatever its reliability or durability.
 WATCH = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.BEST_EFFORT,
                    durability=DurabilityPolicy.VOLATILE, liveliness=LivelinessPolicy.AUTOMATIC,
@@ -51,5 +52,8 @@ def leased(profile: QoSProfile, lease: float = LIVELINESS_LEASE) -> QoSProfile:
     return q
 
 
-def for_topic(name: str) -> QoSProfile:
+def for_topic(name: str, default: QoSProfile | None = None) -> QoSProfile:
+    """The profile a graph topic is published with; `default` for a topic not in knit_ros.topics.QOS."""
+    if name not in QOS and default is not None:
+        return default
     return profile(QOS[name])

@@ -26,6 +26,9 @@ LATCHED = {"history": "keep_last", "depth": 1, "reliability": "reliable", "durab
 STATUS_LATCHED = dict(LATCHED, depth=STATUS_HISTORY)
 # Yarn states and diagnostics: a stream.
 STREAM = {"history": "keep_last", "depth": 10, "reliability": "reliable", "durability": "volatile"}
+# Machine events (knit_machine): reliable and deep enough that a burst (a whole pass at a fast pace) is never
+# dropped; machine state samples are a STREAM, machine info is LATCHED.
+EVENTS = dict(STREAM, depth=1000)
 # Remote viewers on slow links: the newest thin sample only (see knit_ros.qos.THIN).
 THIN = {"history": "keep_last", "depth": 1, "reliability": "reliable", "durability": "volatile"}
 

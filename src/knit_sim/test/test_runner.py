@@ -5,7 +5,7 @@ import pytest
 import knit_geometry as kg
 import knit_topology as kt
 from knit_sim import effects as fx
-from knit_sim.runner import RestInput, SimRunner, build_model
+from knit_sim.runner import LiveSim, RestInput, SimRunner, build_model
 from knit_sim.scene import SceneError, builtin_scenes, load_scene, node_parameters, parse_scene
 
 TINY = """
@@ -135,3 +135,45 @@ def test_bdf2_keeps_stepping_after_an_edit_of_a_sagged_fabric():
     assert runner.load_rest(fields("gggggg\n" * 7)) > 0
     runner.advance(0.3)  # raises SimulationError if the steps fail down to the floor
     assert before == 0 and runner.sim.rejections == 0 and runner.sim.state.t == pytest.approx(0.6)
+
+
+def test_live_sim_swaps_scenes_on_the_last_rest_state_and_refuses_a_bad_one(tmp_path):
+    good, bad = tmp_path / "tiny.yaml", tmp_path / "bad.yaml"
+    good.write_text(TINY)
+    bad.write_text(TINY.replace("EA: 20.0", "EA: -1.0"))
+    live = LiveSim(real_time_factor=0.0)
+    assert live.set_scene(str(good)) is None and live.scene.output_rate == 20 and live.period == pytest.approx(0.05)
+    assert live.tick() is None                       # no rest state yet: nothing to do
+    verdict = live.load_rest(fields("gggg\ngggg\n"), "/rest")
+    assert verdict.level == "ok" and "model for rest state" in verdict.text and live.runner.ready
+    runner = live.runner
+    refused = live.set_scene(str(bad))
+    assert refused.level == "error" and "refused" in refused.text and "EA" in refused.text
+    assert live.runner is runner                     # the current scene and state stay
+    assert live.set_scene(str(good)) is None and live.runner is not runner and live.runner.ready  # rebuilt
+    assert live.runner.real_time_factor == 0.0       # the override outlives a swap
+
+
+def test_live_sim_ticks_until_the_scene_is_done_and_refuses_what_it_cannot_do(tmp_path):
+    scene = tmp_path / "tiny.yaml"
+    scene.write_text(TINY)
+    live = LiveSim(real_time_factor=0.0)
+    live.set_scene(str(scene))
+    assert live.step(3) == (False, "no model yet") and live.reset() == (False, "no model yet")
+    before = live.runner
+    bad = fields("gg\ngg\n")
+    bad["yarns"]["points"] = bad["yarns"]["points"][:-1]
+    assert live.load_rest(bad).level == "error" and live.runner is before and not live.runner.ready
+    live.load_rest(fields("gggg\ngggg\n"))
+    assert live.pause(True) == (True, "paused") and live.tick() is None and live.runner.sim.state.t == 0
+    live.pause(False)
+    ticks = [live.tick() for _ in range(200) if not live.runner.done]
+    assert live.runner.done and live.runner.sim.state.t == pytest.approx(0.05)
+    assert not [v for vs in ticks for v in vs if v.level == "error"]
+    assert ticks[-1][-1].text == "scene duration 0.05 s reached"
+    assert not [v for vs in ticks[:-1] for v in vs if "duration" in v.text]
+    assert live.tick() is None
+    assert live.set_pacing(float("nan"))[0] is False and live.set_pacing(-1)[0] is False
+    assert live.set_pacing(2.0) == (True, "real_time_factor 2") and live.runner.real_time_factor == 2.0
+    assert live.reset() == (True, "reset to the rest state") and live.runner.sim.state.t == 0
+    assert live.step(2)[0] and live.runner.sim.state.t == pytest.approx(2 * live.runner.sim.dt)
