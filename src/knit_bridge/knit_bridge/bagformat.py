@@ -12,6 +12,7 @@ readers that match connections by QoS (rosbags) see identical values.
 """
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass, field
 
 import yaml
@@ -92,6 +93,38 @@ def adapt_request(offers: list[dict]) -> dict:
     latched = bool(offers) and all(o['durability'] == 'transient_local' for o in offers)
     return {'reliability': 'reliable' if reliable else 'best_effort',
             'durability': 'transient_local' if latched else 'volatile'}
+
+
+def request_profile(offers: list[dict], depth: int) -> dict:
+    """The profile a recorder subscribes with (knit_ros.qos.profile takes it): keep_last ``depth`` and
+    adapt_request's reliability and durability."""
+    return {'history': 'keep_last', 'depth': int(depth), **adapt_request(offers)}
+
+
+def offered_qos(endpoint_infos) -> list[dict]:
+    """v9 QoS dicts of the profiles publishers offer (rclpy TopicEndpointInfo, duck-typed)."""
+    def dur(d):
+        ns = int(d.nanoseconds)
+        return ns // 1_000_000_000, ns % 1_000_000_000
+    out = []
+    for info in endpoint_infos:
+        q = info.qos_profile
+        out.append(qos_dict(
+            history=int(q.history), depth=q.depth, reliability=int(q.reliability),
+            durability=int(q.durability), deadline=dur(q.deadline), lifespan=dur(q.lifespan),
+            liveliness=int(q.liveliness), liveliness_lease_duration=dur(q.liveliness_lease_duration),
+            avoid_ros_namespace_conventions=q.avoid_ros_namespace_conventions))
+    return out
+
+
+DEFAULT_TOPICS = r'^/knit/.*|^/clock$'   # what a recorder given no topics records
+
+
+def select_topic(name: str, topics: list[str], regex: str) -> bool:
+    """Recorder selection: explicit list and/or regex (union); both empty -> all /knit/* topics and /clock."""
+    if not topics and not regex:
+        return re.search(DEFAULT_TOPICS, name) is not None
+    return name in topics or (bool(regex) and re.search(regex, name) is not None)
 
 
 def adapt_offer(offers: list[dict]) -> dict:

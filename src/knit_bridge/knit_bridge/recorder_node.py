@@ -19,57 +19,25 @@ import time
 from datetime import datetime, timezone
 
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-
-from knit_interfaces.msg import Status
 
 from knit_ros import limits
 from knit_ros.node import StatusReporter, run
+from knit_ros.qos import profile
 
 from . import bagformat, msgdefs
 from .bag_writer import BagWriter
 from .msgtypes import message_class
-
-DEFAULT_REGEX = r'^/knit/.*|^/clock$'
-
-
-def select_topic(name: str, topics: list[str], regex: str) -> bool:
-    """Explicit list and/or regex (union); both empty -> all /knit/* topics and /clock."""
-    if not topics and not regex:
-        return re.search(DEFAULT_REGEX, name) is not None
-    return name in topics or (bool(regex) and re.search(regex, name) is not None)
-
-
-def _dur(d) -> tuple[int, int]:
-    ns = int(d.nanoseconds)
-    return ns // 1_000_000_000, ns % 1_000_000_000
-
-
-def offered_qos(endpoint_infos) -> list[dict]:
-    out = []
-    for info in endpoint_infos:
-        q = info.qos_profile
-        out.append(bagformat.qos_dict(
-            history=int(q.history), depth=q.depth, reliability=int(q.reliability),
-            durability=int(q.durability), deadline=_dur(q.deadline), lifespan=_dur(q.lifespan),
-            liveliness=int(q.liveliness), liveliness_lease_duration=_dur(q.liveliness_lease_duration),
-            avoid_ros_namespace_conventions=q.avoid_ros_namespace_conventions))
-    return out
 
 
 class RecorderNode(Node):
     def __init__(self, **kwargs):
         super().__init__('knit_recorder', **kwargs)
         stamp = datetime.now(timezone.utc).strftime('%Y_%m_%d-%H_%M_%S')
-        self.declare_parameter('bag_dir', f'bags/rosbag2_{stamp}')
-        self.declare_parameter('topics', [''])
-        self.declare_parameter('topic_regex', '')
-        self.declare_parameter('flush_period', 1.0)
-        self.declare_parameter('chunk_size', 256 * 1024)
-        self.declare_parameter('discovery_period', 0.25)
-        self.declare_parameter('qos_depth', 100)
-        self.declare_parameter('max_bag_size', 0)        # bytes per file before a split; 0 = no split
-        self.declare_parameter('max_bag_duration', 0.0)  # s per file before a split; 0 = no split
+        # max_bag_size (bytes) / max_bag_duration (s) per file before a split; 0 = no split
+        for name, default in {'bag_dir': f'bags/rosbag2_{stamp}', 'topics': [''], 'topic_regex': '',
+                              'flush_period': 1.0, 'chunk_size': 256 * 1024, 'discovery_period': 0.25,
+                              'qos_depth': 100, 'max_bag_size': 0, 'max_bag_duration': 0.0}.items():
+            self.declare_parameter(name, default)
         limits.declare(self, limits.RECORDER)
         self.status = StatusReporter(self)
         self._max_bytes = limits.values(self, limits.RECORDER)
@@ -92,7 +60,9 @@ class RecorderNode(Node):
 
     def discover(self):
         for name, types in self.get_topic_names_and_types():
-            if name in self.subs or name in self._skipped or not select_topic(name, self.topics, self.regex):
+            if name in self.subs or name in self._skipped:
+                continue
+            if not bagformat.select_topic(name, self.topics, self.regex):
                 continue
             if len(types) != 1:
                 self._skip(name, f'has {len(types)} types {types}')
@@ -103,21 +73,15 @@ class RecorderNode(Node):
             type_name = msgdefs.normalize_type(types[0])
             try:
                 cls = message_class(type_name)
-                offers = offered_qos(pubs)
+                offers = bagformat.offered_qos(pubs)
                 th = msgdefs.type_hash(type_name) or str(getattr(pubs[0], 'topic_type_hash', ''))
                 self.writer.add_topic(name, type_name, offers, type_hash=th)
             except (ImportError, FileNotFoundError, ValueError) as e:
                 self._skip(name, str(e))
                 continue
-            req = bagformat.adapt_request(offers)
-            qos = QoSProfile(
-                history=HistoryPolicy.KEEP_LAST, depth=self.depth,
-                reliability=(ReliabilityPolicy.RELIABLE if req['reliability'] == 'reliable'
-                             else ReliabilityPolicy.BEST_EFFORT),
-                durability=(DurabilityPolicy.TRANSIENT_LOCAL if req['durability'] == 'transient_local'
-                            else DurabilityPolicy.VOLATILE))
+            req = bagformat.request_profile(offers, self.depth)
             self.subs[name] = self.create_subscription(
-                cls, name, lambda data, info, t=name: self.on_message(t, data, info), qos, raw=True)
+                cls, name, lambda data, info, t=name: self.on_message(t, data, info), profile(req), raw=True)
             self.get_logger().info(f'recording {name} [{type_name}] {req}')
 
     def _skip(self, name, why):
@@ -135,7 +99,7 @@ class RecorderNode(Node):
             now = time.monotonic()
             if now - self._refused.get(topic, -1e9) >= 1.0:
                 self._refused[topic] = now
-                self.status.report(Status.ERROR, exc.code, f'not recorded: {exc}', source=topic)
+                self.status.error(exc.code, f'not recorded: {exc}', source=topic)
             return
         self.writer.write(topic, data, recv, sent or recv)
 

@@ -15,43 +15,28 @@ logged, shown in the viewer's status log and published on /knit/status; the node
 """
 from __future__ import annotations
 
-from knit_interfaces.msg import Status
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 
 from knit_ros import limits
 from knit_ros.node import StatusReporter, run
-from knit_ros.qos import QOS, STREAM, for_topic
+from knit_ros.qos import STREAM, for_topic
 
 from . import rrd_build, rrd_sinks
 from .msgtypes import message_class
 
 NODE_NAME = 'knit_rerun_bridge'
-
-
-def _qos(topic):
-    # the graph's topics have their profile in knit_ros.topics; machine events (knit_machine) are a volatile stream
-    return for_topic(topic) if topic in QOS else STREAM
+PARAMETERS = {'viewer': 'auto', 'rrd_path': '', 'color_mode': 'yarn', 'show_bindings': True, 'per_segment': 6,
+              'strain_range': 0.05, 'grpc_port': rrd_sinks.BASE_GRPC_PORT, 'web_port': rrd_sinks.BASE_WEB_PORT,
+              'viewer_memory_limit': '256MiB',  # the live viewer drops its oldest data beyond this ('' = rerun's)
+              'max_yarn_rate': 0.0}             # 1/s of simulated time; 0 = store every yarn state
 
 
 class RerunBridgeNode(Node):
     def __init__(self, **kwargs):
         super().__init__(NODE_NAME, **kwargs)
-        d = self.declare_parameter
-        d('viewer', 'auto')
-        d('rrd_path', '')
-        d('color_mode', 'yarn')
-        d('show_bindings', True)
-        d('per_segment', 6)
-        d('strain_range', 0.05)
-        d('grpc_port', rrd_sinks.BASE_GRPC_PORT)
-        d('web_port', rrd_sinks.BASE_WEB_PORT)
-        d('viewer_memory_limit', '256MiB')   # the live viewer drops its oldest data beyond this ('' = rerun's)
-        d('max_yarn_rate', 0.0)              # 1/s of simulated time; 0 = store every yarn state
+        v = {n: self.declare_parameter(n, default).value for n, default in PARAMETERS.items()}
         limits.declare(self, limits.BRIDGE)
-        v = {n: self.get_parameter(n).value for n in
-             ('viewer', 'rrd_path', 'color_mode', 'show_bindings', 'per_segment', 'strain_range',
-              'grpc_port', 'web_port', 'viewer_memory_limit', 'max_yarn_rate')}
         self.status = StatusReporter(self)
         self.rec = rrd_sinks.new_recording()
         self.logger = rrd_build.SceneLogger(self.rec, color_mode=v['color_mode'],
@@ -72,7 +57,8 @@ class RerunBridgeNode(Node):
         # Raw subscriptions: a message's serialized size is checked before it is deserialized.
         self.subs = [
             self.create_subscription(message_class(rrd_build.TOPIC_TYPES[t]), t,
-                                     lambda data, t=t: self.on_raw(t, data), _qos(t), raw=True)
+                                     lambda data, t=t: self.on_raw(t, data),
+                                     for_topic(t, STREAM), raw=True)  # machine events: a volatile stream
             for t in rrd_build.VISUAL_TOPICS]
         ports = (f' grpc 127.0.0.1:{self.sinks.grpc_port}' + (f' web 127.0.0.1:{self.sinks.web_port}'
                                                                if self.sinks.mode == 'serve' else '')
@@ -86,7 +72,7 @@ class RerunBridgeNode(Node):
             msg = deserialize_message(data, message_class(rrd_build.TOPIC_TYPES[topic]))
         except Exception as exc:  # noqa: BLE001 - over budget, or bytes that are no such message
             self.logger.log_error(f'{topic}: {exc}')
-            self.status.report(Status.ERROR, getattr(exc, 'code', 'bad_input'), str(exc), source=topic)
+            self.status.error(getattr(exc, 'code', 'bad_input'), str(exc), source=topic)
             return
         self.on_message(topic, msg)
 
@@ -98,7 +84,7 @@ class RerunBridgeNode(Node):
         except Exception as e:  # noqa: BLE001 - bad input must never kill the bridge
             code = getattr(e, 'code', 'bad_input') if isinstance(e, rrd_build.InputError) else 'internal_error'
             if topic != rrd_build.TOPIC_STATUS:
-                self.status.report(Status.ERROR, code, str(e), source=topic)
+                self.status.error(code, str(e), source=topic)
             else:
                 self.get_logger().error(f'{topic}: {e}')
 

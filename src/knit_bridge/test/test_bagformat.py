@@ -161,7 +161,7 @@ def test_writer_refuses_non_empty_dir_and_unknown_topic(tmp_path):
 
 
 def test_recorder_and_player_topic_selection():
-    from knit_bridge.recorder_node import select_topic
+    from knit_bridge.bagformat import select_topic
     from knit_bridge.replay import build_parser, select_topics
     assert select_topic('/knit/yarn_state', [], '') and select_topic('/clock', [], '')
     assert not select_topic('/rosout', [], '') and not select_topic('/parameter_events', [], '')
@@ -172,6 +172,16 @@ def test_recorder_and_player_topic_selection():
     assert select_topics(names, None, 'topo') == ['/knit/topology']
     a = build_parser().parse_args(['bag', '-r', '2', '--loop', '--start-offset', '1.5'])
     assert (a.rate, a.loop, a.start_offset, a.clock) == (2.0, True, 1.5, 'auto')
+
+
+def test_recorder_requests_what_every_publisher_offers():
+    from knit_bridge.bagformat import request_profile
+    latched = bagformat.qos_dict(durability='transient_local')
+    stream = bagformat.qos_dict(reliability='best_effort')
+    assert request_profile([latched], 100) == {'history': 'keep_last', 'depth': 100, 'reliability': 'reliable',
+                                               'durability': 'transient_local'}
+    assert request_profile([latched, stream], 5) == {'history': 'keep_last', 'depth': 5,
+                                                     'reliability': 'best_effort', 'durability': 'volatile'}
 
 
 def test_cli_help_and_errors(tmp_path, capsys):
