@@ -51,6 +51,25 @@ def rows_from_program(program: Program, cam: str | None = None) -> tuple[list[li
     return rows, cam or auto, width
 
 
+# A job's settings (the AYAB node's parameters of the same names).
+JOB_DEFAULTS = {
+    "machine": "KH910",   # KH910, KH930 or KH270
+    "start_needle": -1,   # leftmost needle of the work (0 = leftmost of the bed); -1 = centred
+    "rows": 0,            # rows to knit (0 = the pattern's rows once)
+    "cam": "",            # knit / tuck / slip; "" = what the pattern needs
+    "gauge": 4.5,         # needles per inch (KH9xx standard gauge: 4.5 mm pitch)
+}
+
+
+def build_host(program: Program, **settings) -> tuple["AyabHost", str]:
+    """The host side of an AYAB job with JOB_DEFAULTS-named settings, and a one-line summary. Raises ValueError."""
+    s = {**JOB_DEFAULTS, **settings}
+    rows, cam, width = rows_from_program(program, s["cam"] or None)
+    host = AyabHost(rows, width, machine=s["machine"], start_needle=None if s["start_needle"] < 0
+                    else int(s["start_needle"]), cam=cam, n_rows=int(s["rows"]) or None, gauge=float(s["gauge"]))
+    return host, f"{len(rows)} pattern rows, needles {host.start}..{host.stop}, {cam} cam"
+
+
 class AyabHost:
     def __init__(self, rows: list[list[int]], width: int, machine: str = "KH910", start_needle: int | None = None,
                  cam: str = "knit", n_rows: int | None = None, gauge: float = 4.5):

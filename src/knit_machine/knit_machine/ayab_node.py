@@ -19,69 +19,55 @@ from knit_interfaces.srv import SetNextRow
 from knit_ros.node import StatusReporter, run
 
 from . import program as prog_mod
-from .ayab_host import AyabHost, rows_from_program
+from .ayab_host import JOB_DEFAULTS, build_host
 from .ayab_link import AyabLink
-from .events import DONE, SEQUENCED
+from .events import DONE, JobClock
 from .nodeutil import EventPublisher
+
+PARAMETERS = {"port": "/dev/ttyACM0",  # serial device of the AYAB Arduino
+              "pattern_file": "",      # alphabet .knit with front stitches (g), tucks (v) or misses (-)
+              "tying": "jersey", **JOB_DEFAULTS,
+              "poll_rate": 200.0, "state_rate": 20.0,  # Hz of serial polling and of MachineState samples
+              "min_subscribers": 1,    # machine events are not latched: open the device once this many listen on
+              "start_timeout": 10.0}   # every event topic (twin, recorder, rerun), or after this long (s)
 
 
 class AyabNode(Node):
     def __init__(self):
         super().__init__("ayab")
-        d = self.declare_parameter
-        d("port", "/dev/ttyACM0")       # serial device of the AYAB Arduino
-        d("machine", "KH910")           # KH910, KH930 or KH270
-        d("pattern_file", "")           # alphabet .knit with front stitches (g), tucks (v) or misses (-)
-        d("tying", "jersey")
-        d("start_needle", -1)           # leftmost needle of the work (0 = leftmost of the bed); -1 = centred
-        d("rows", 0)                    # rows to knit (0 = the pattern's rows once)
-        d("cam", "")                    # knit / tuck / slip; "" = what the pattern needs
-        d("gauge", 4.5)                 # needles per inch (KH9xx standard gauge: 4.5 mm pitch)
-        d("poll_rate", 200.0)           # Hz of serial polling
-        d("state_rate", 20.0)           # Hz of MachineState samples
-        d("min_subscribers", 1)         # machine events are not latched: open the device once this many listen on
-        d("start_timeout", 10.0)        # every event topic (twin, recorder, rerun), or after this long (s)
-        g = lambda n: self.get_parameter(n).value  # noqa: E731
+        g = {n: self.declare_parameter(n, v).value for n, v in PARAMETERS.items()}
         self.status = StatusReporter(self)
         self.out = EventPublisher(self, self.status)
-        self.link = None
-        self._done = False
+        self.link, self._done = None, False
         try:
-            path = g("pattern_file")
-            program = prog_mod.load_file(path) if path else prog_mod.load_named(g("tying"))
-            rows, cam, width = rows_from_program(program, g("cam") or None)
-            host = AyabHost(rows, width, machine=g("machine"), start_needle=None if g("start_needle") < 0
-                            else int(g("start_needle")), cam=cam, n_rows=int(g("rows")) or None,
-                            gauge=float(g("gauge")))
+            path = g["pattern_file"]
+            program = prog_mod.load_file(path) if path else prog_mod.load_named(g["tying"])
+            host, summary = build_host(program, **{n: g[n] for n in JOB_DEFAULTS})
         except (ValueError, OSError, KeyError) as exc:
-            self.status.error(getattr(exc, "code", "bad_job"), f"no job: {exc}", source=g("pattern_file") or g("tying"))
+            self.status.error(getattr(exc, "code", "bad_job"), f"no job: {exc}", source=g["pattern_file"] or g["tying"])
             return
-        self.link = AyabLink(g("port"), host)
-        self._job = (f"{g('machine')} on {g('port')}: {len(rows)} pattern rows, needles {host.start}..{host.stop}, "
-                     f"{cam} cam")
-        self._opened = False
-        self._since = time.monotonic()
+        self.link = AyabLink(g["port"], host)
+        self._job = f"{g['machine']} on {g['port']}: {summary}"
+        self._clock = JobClock(time.monotonic())
         self.create_service(Trigger, "~/pause", self._srv_pause)
         self.create_service(Trigger, "~/resume", self._srv_resume)
         self.create_service(SetNextRow, "~/set_next_row", self._srv_next_row)
-        self.create_timer(1.0 / float(g("poll_rate")), self._poll)
-        self.create_timer(1.0 / float(g("state_rate")), self._state)
+        self.create_timer(1.0 / float(g["poll_rate"]), self._poll)
+        self.create_timer(1.0 / float(g["state_rate"]), self._state)
         self.create_timer(1.0, lambda: self.out.heartbeat(self.link.host.state_sample(), self.link.host.fault_message))
 
-    def _open(self):
-        want = int(self.get_parameter("min_subscribers").value)
-        have = min(self.out.pubs[k].get_subscription_count() for k in SEQUENCED)
-        if have < want and time.monotonic() - self._since < float(self.get_parameter("start_timeout").value):
-            return
-        self._opened = True
-        self.out.publish(self.link.open())
-        if not self.link.error:
-            self.status.ok(f"{self._job}; waiting for the firmware", source=self.link.port)
-
     def _poll(self):
-        if self.link is not None and not self._opened:
-            self._open()
-        if self.link is None or self.link.serial is None:
+        if self.link is None:
+            return
+        if not self._clock.started:  # open the device once the twin listens
+            p = self.get_parameter
+            if self._clock.step(time.monotonic(), self.out.listeners(), int(p("min_subscribers").value),
+                                float(p("start_timeout").value))[0] is None:
+                return
+            self.out.publish(self.link.open())
+            if not self.link.error:
+                self.status.ok(f"{self._job}; waiting for the firmware", source=self.link.port)
+        if self.link.serial is None:
             return
         self.out.publish(self.link.poll(time.monotonic()))
         if self.link.host.state == DONE and not self._done:

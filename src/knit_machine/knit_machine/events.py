@@ -161,3 +161,37 @@ def parse_fault(spec: str) -> Fault:
     if "row" not in kv or kv["row"] < 0:
         raise ValueError(f"fault {spec!r}: needs row=R with R >= 0")
     return Fault(parts[0], kv["row"], kv.get("needle"))
+
+
+class JobClock:
+    """Machine time of a job whose events are not latched: it starts once ``want`` subscribers listen on every
+    event topic or ``timeout`` s after the job was loaded, and never before ``delay`` s (a twin then resets on
+    the job's MachineInfo before its first event arrives). Pure: the node passes the clock and subscriber counts."""
+
+    def __init__(self, now: float, delay: float = 0.0):
+        self.since, self.delay, self.last, self._said = now, delay, None, False
+
+    @property
+    def started(self) -> bool:
+        return self.last is not None
+
+    def step(self, now: float, have: int, want: int, timeout: float) -> tuple[float | None, str]:
+        """(seconds since the last step, 0 at the start; None while waiting) and a note to log once while it
+        waits for subscribers ('' otherwise)."""
+        if self.last is None:
+            waited = now - self.since
+            if waited < self.delay or (have < want and waited < timeout):
+                note = ""
+                if have < want and waited >= self.delay and not self._said:
+                    self._said = True
+                    note = (f"waiting for {want} subscribers of every machine event topic ({have} now), "
+                            f"at most {timeout:g} s")
+                return None, note
+            self.last = now
+        dt, self.last = now - self.last, now
+        return dt, ""
+
+    def resume(self, now: float) -> None:
+        """No machine time passes while paused."""
+        if self.last is not None:
+            self.last = now

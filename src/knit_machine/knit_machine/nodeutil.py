@@ -2,22 +2,13 @@
 from __future__ import annotations
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-
-from knit_ros.qos import LATCHED
+from knit_ros.qos import EVENTS, LATCHED, STREAM
 
 from . import ros_io
-from .events import SEVERITY_NAMES, STATE_NAMES, WARNING, Event
-
-# Machine events: reliable and deep enough that a burst (a whole pass at a fast pace) is never dropped.
-EVENTS = QoSProfile(depth=1000, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE,
-                    durability=DurabilityPolicy.VOLATILE)
-STATE = QoSProfile(depth=10, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE,
-                   durability=DurabilityPolicy.VOLATILE)
-
+from .events import SEQUENCED, SEVERITY_NAMES, STATE_NAMES, WARNING, Event
 
 def qos_for(kind: str):
-    return LATCHED if kind == "info" else (STATE if kind == "state" else EVENTS)
+    return LATCHED if kind == "info" else (STREAM if kind == "state" else EVENTS)
 
 
 class EventPublisher:
@@ -28,6 +19,10 @@ class EventPublisher:
         self.pubs = {k: node.create_publisher(ros_io.message_class(k), ros_io.topic(k), qos_for(k))
                      for k in ros_io.KINDS}
         self.diag = node.create_publisher(DiagnosticArray, "/diagnostics", 10)
+
+    def listeners(self) -> int:
+        """Subscribers of the least-heard sequenced event topic (events are not latched: a job waits for them)."""
+        return min(self.pubs[k].get_subscription_count() for k in SEQUENCED)
 
     def publish(self, events: list[Event]) -> None:
         stamp = self.node.get_clock().now().to_msg()

@@ -14,7 +14,7 @@ from collections import deque
 from dataclasses import dataclass
 
 from .events import (CRITICAL, DONE, DROP, END, ERROR, IDLE, KIND_KNIT, KNITTING, PAUSED, READY, RECOVERABLE,
-                     START, WARNING, Event, Fault, MachineProfile)
+                     START, WARNING, Event, Fault, MachineProfile, parse_fault)
 from .program import Carrier, Op, Pass, Program, Rack
 
 
@@ -31,6 +31,38 @@ class Pace:
                 raise ValueError(f"pace: {name} must be a positive number, got {v!r}")
         if not (0 <= int(self.margin) <= 1000):
             raise ValueError(f"pace: margin must be 0..1000 needles, got {self.margin!r}")
+
+
+# A job's settings (the virtual machine node's parameters of the same names): pace, the machine's size and rack
+# limit (its beds and racking step come from the profile the program was checked against) and faults on request.
+JOB_DEFAULTS = {
+    "carriage_speed": 0.5,   # m/s
+    "row_time": 1.0,         # s, least time per carriage pass
+    "margin": 12,            # needles the carriage runs past the work
+    "gauge": 10.0,           # needles per inch
+    "needles_per_bed": 200,
+    "max_rack": 4.0,         # needles
+    "model": "virtual",
+    "faults": [""],          # e.g. ['dropped_stitch:row=5:needle=3', 'carrier_jam:row=8']; "" entries are ignored
+}
+
+
+def build_job(program: Program, **settings) -> tuple["VirtualMachine", str, str]:
+    """A virtual machine for a program with JOB_DEFAULTS-named settings; returns it, a one-line summary and a
+    warning ('' when none). Raises ValueError (bad pace or fault spec)."""
+    s = {**JOB_DEFAULTS, **settings}
+    pace = Pace(float(s["carriage_speed"]), float(s["row_time"]), int(s["margin"]))
+    faults = [parse_fault(f) for f in s["faults"] if f]
+    lo, hi = program.width()
+    profile = MachineProfile.for_program(program.topology.profile, lo, hi, program.carriers, model=s["model"],
+                                         gauge=float(s["gauge"]), needles_per_bed=int(s["needles_per_bed"]),
+                                         max_rack=float(s["max_rack"]))
+    late = [f"{f.kind}:row={f.row}" for f in faults if f.row >= program.rows]
+    warning = (f"faults {late} are past the job's last row ({program.rows - 1}): they will not happen"
+               if late else "")
+    summary = (f"{program.rows} rows ({program.fmt} program), {pace.carriage_speed:g} m/s, "
+               f">= {pace.row_time:g} s per pass, faults {[f.kind for f in faults]}")
+    return VirtualMachine(program, pace, profile, faults), summary, warning
 
 
 class VirtualMachine:

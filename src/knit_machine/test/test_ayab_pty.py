@@ -147,3 +147,11 @@ def test_row_request_command_pair_and_set_next_row(device):
     assert cmds[0]["first_needle"] == 20 and "outside" in host.set_next_row(9)
     tucks = [lp.row for lp in twin.topology.loops if lp.kind == kt.LoopKind.TUCK]
     assert sorted(set(tucks)) == [1, 2] and twin.rows_done == 4
+
+
+def test_a_host_is_built_from_the_node_settings():
+    from knit_machine.ayab_host import build_host
+    host, summary = build_host(P.from_alphabet("g*10\n" * 4), machine="KH930", start_needle=0, rows=3)
+    assert (host.start, host.stop) == (0, 9) and summary == "4 pattern rows, needles 0..9, knit cam"
+    with pytest.raises(ValueError, match="machine"):
+        build_host(P.from_alphabet("g*10\n"), machine="KH999")

@@ -1,4 +1,5 @@
 """Faults on request: the twin stays consistent (a valid topology of what the machine really did)."""
+import pytest
 import knit_topology as kt
 from knit_machine import program as P
 from knit_machine.events import CRITICAL, ERROR, PAUSED, RECOVERABLE, WARNING, MachineProfile, parse_fault
@@ -126,3 +127,30 @@ def test_a_fault_at_a_needle_the_row_does_not_work_happens_at_the_nearest_worked
     vm, twin, events, _, _ = knit(P.from_alphabet("g*6\n" * 3), ["dropped_stitch:row=1:needle=40"])
     (fault,) = [e.data for e in events if e.kind == "fault"]
     assert (fault["row"], fault["needle"]) == (1, 5) and vm.done
+
+
+def test_a_job_is_built_from_its_settings_and_warns_of_faults_past_its_last_row():
+    from knit_machine.virtual import build_job
+    vm, summary, warning = build_job(P.from_alphabet(JERSEY), carriage_speed=0.8, max_rack=2.0,
+                                     faults=["", "dropped_stitch:row=3:needle=4", "carrier_jam:row=20"])
+    assert vm.pace.carriage_speed == 0.8 and vm.profile.max_rack == 2.0 and len(vm.faults) == 2
+    assert summary.startswith("8 rows (alphabet program), 0.8 m/s")
+    assert "carrier_jam:row=20" in warning and "last row (7)" in warning
+    assert build_job(P.from_alphabet(JERSEY))[2] == ""
+    with pytest.raises(ValueError, match="carriage_speed"):
+        build_job(P.from_alphabet(JERSEY), carriage_speed=0.0)
+
+
+def test_the_job_clock_waits_for_listeners_then_counts_machine_time():
+    from knit_machine.events import JobClock
+    clock = JobClock(now=10.0, delay=0.5)
+    assert clock.step(10.2, have=5, want=1, timeout=3.0) == (None, "")      # never before the delay
+    dt, note = clock.step(10.6, have=0, want=1, timeout=3.0)
+    assert dt is None and "waiting for 1 subscribers" in note
+    assert clock.step(10.7, have=0, want=1, timeout=3.0) == (None, "")      # the note is logged once
+    assert clock.step(11.0, have=1, want=1, timeout=3.0) == (0.0, "") and clock.started
+    assert clock.step(11.25, have=0, want=1, timeout=3.0) == (0.25, "")    # started: listeners no longer matter
+    clock.resume(20.0)
+    assert clock.step(20.5, have=0, want=1, timeout=3.0) == (0.5, "")      # paused time is no machine time
+    late = JobClock(now=0.0)
+    assert late.step(2.9, 0, 1, 3.0)[0] is None and late.step(3.0, 0, 1, 3.0)[0] == 0.0  # the timeout starts it
