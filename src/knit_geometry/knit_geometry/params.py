@@ -153,3 +153,25 @@ class GeometryParams:
 
     def as_dict(self) -> dict:
         return {f.name: getattr(self, f.name) for f in fields(self)}
+
+
+# -- the rest-state node's parameters: every scalar GeometryParams field, same name and unit (duck-typed node) --
+_SCALARS = (bool, int, float, str)
+
+
+def node_parameters() -> dict:
+    """name -> default of every GeometryParams field a ROS parameter can hold."""
+    defaults = GeometryParams()
+    return {f.name: getattr(defaults, f.name) for f in fields(GeometryParams)
+            if isinstance(getattr(defaults, f.name), _SCALARS)}
+
+
+def declare(node) -> None:
+    for name, default in node_parameters().items():
+        if not node.has_parameter(name):
+            node.declare_parameter(name, default)
+
+
+def read(node) -> GeometryParams:
+    """The node's current GeometryParams (read at each build: a `ros2 param set` applies to the next one)."""
+    return GeometryParams(**{name: node.get_parameter(name).value for name in node_parameters()})

@@ -5,8 +5,6 @@ topology supersedes one still waiting or being built (latest wins), so a flood o
 """
 from __future__ import annotations
 
-import dataclasses
-
 import numpy as np
 from geometry_msgs.msg import Point
 from rclpy.node import Node
@@ -21,22 +19,13 @@ from knit_ros.qos import LATCHED, MARKERS, REST_STATE, TOPOLOGY, leased
 from knit_sim.spline import catmull_rom
 from knit_topology import convert
 
-from . import GeometryParams, budget, build_rest_state, to_fields
-
-_SCALARS = (bool, int, float, str)
+from . import budget, build_rest_state, params, to_fields
 
 
 class RestStateNode(Node):
     def __init__(self, **kwargs):  # kwargs: rclpy Node options (context=... in tests)
         super().__init__("rest_state", **kwargs)
-        # Every geometry parameter is a ROS parameter of the same name and unit (see GeometryParams).
-        defaults = GeometryParams()
-        self._param_names = []
-        for f in dataclasses.fields(GeometryParams):
-            value = getattr(defaults, f.name)
-            if isinstance(value, _SCALARS):
-                self.declare_parameter(f.name, value)
-                self._param_names.append(f.name)
+        params.declare(self)   # every geometry parameter, same name and unit (see GeometryParams)
         budget.declare(self)   # work budgets, checked on the topology's counts first (README "Limits")
         self.status = StatusReporter(self)
         self.pub = self.create_publisher(RestStateMsg, REST_STATE, leased(LATCHED))
@@ -47,21 +36,16 @@ class RestStateNode(Node):
         self.worker = LatestWorker("rest-state-build")
         self.create_subscription(TopologyMsg, TOPOLOGY, self._on_topology, LATCHED)
 
-    def _params(self) -> GeometryParams:
-        values = {n: self.get_parameter(n).value for n in self._param_names}
-        return GeometryParams(**values)
-
     def _on_topology(self, msg: TopologyMsg):
-        params = self._params()  # read on the executor thread; the build gets a snapshot
-        limits = budget.read(self)
-        self.worker.submit(lambda: self._build(msg, params, limits), lambda out, exc: self._done(msg, out, exc))
+        geometry, limits = params.read(self), budget.read(self)  # read here; the build gets a snapshot
+        self.worker.submit(lambda: self._build(msg, geometry, limits), lambda out, exc: self._done(msg, out, exc))
 
     @staticmethod
-    def _build(msg: TopologyMsg, params: GeometryParams, limits):
+    def _build(msg: TopologyMsg, geometry, limits):
         fields = arrays(msg)
-        budget.check(budget.estimate_fields(fields, params), limits)   # before any Loop is rebuilt
+        budget.check(budget.estimate_fields(fields, geometry), limits)   # before any Loop is rebuilt
         topo = convert.from_fields(fields)
-        out = fill(RestStateMsg(), to_fields(build_rest_state(topo, params, limits=limits)))
+        out = fill(RestStateMsg(), to_fields(build_rest_state(topo, geometry, limits=limits)))
         return out, yarn_markers(out, None)
 
     def _done(self, msg: TopologyMsg, result, exc):

@@ -54,3 +54,27 @@ def test_params_are_frozen():
     p = GeometryParams()
     with pytest.raises(Exception):
         p.yarn_radius = 1.0
+
+
+def test_every_scalar_parameter_is_a_node_parameter_read_at_each_build():
+    from knit_geometry import params
+
+    class FakeNode:  # duck-typed rclpy Node
+        def __init__(self):
+            self.values = {}
+
+        def has_parameter(self, name):
+            return name in self.values
+
+        def declare_parameter(self, name, value):
+            self.values[name] = value
+
+        def get_parameter(self, name):
+            return type("P", (), {"value": self.values[name]})()
+
+    node = FakeNode()
+    params.declare(node)
+    assert set(node.values) == set(params.node_parameters()) and "yarn_radius" in node.values
+    assert params.read(node) == GeometryParams()
+    node.values["yarn_radius"] = 1.2 * GeometryParams().yarn_radius
+    assert params.read(node).yarn_radius == 1.2 * GeometryParams().yarn_radius

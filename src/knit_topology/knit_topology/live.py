@@ -72,6 +72,14 @@ class PatternSource:
         return out
 
 
+def reply(out: Outcome | None, exc: BaseException | None) -> tuple[bool, str]:
+    """(success, message) of a load request whose parse ended with (out, exc); (None, None) = superseded."""
+    if out is None and exc is None:
+        return False, "superseded by a newer pattern before it was published"
+    ok = bool(exc is None and out.ok)
+    return ok, "ok" if ok else str(exc or out.error)
+
+
 class FileWatch:
     """Cheap change detection by (mtime_ns, size, inode): a stat per poll, no extra dependency."""
 

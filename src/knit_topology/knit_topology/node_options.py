@@ -25,6 +25,12 @@ def read(node) -> dict:
     return out
 
 
+def summary(topo, generation: int, source: str) -> str:
+    """The OK status of a published topology."""
+    return (f"topology {generation}: {len(topo.loops)} loops, {len(topo.rows)} rows from {source}"
+            f" (machine {topo.profile}, {len(topo.warnings)} warnings)")
+
+
 def warning_report(topo, generation: int):
     """(code, message, line, column) of one WARN status listing the topology's warnings, or None.
 

@@ -9,7 +9,6 @@ from rclpy.node import Node
 from rclpy.task import Future
 from std_msgs.msg import String
 
-from knit_interfaces.msg import Status
 from knit_interfaces.msg import Topology as TopologyMsg
 from knit_interfaces.srv import LoadPattern
 from knit_ros.latest import LatestWorker
@@ -17,9 +16,8 @@ from knit_ros.msgconv import fill
 from knit_ros.node import StatusReporter, run
 from knit_ros.qos import LATCHED, PATTERN_TEXT, TOPOLOGY, leased
 
-from . import convert, load_file, load_named, node_options, parse
-from .errors import PatternError
-from .live import FileWatch, PatternSource
+from . import convert, load_file, load_named, named_text, node_options, parse
+from .live import FileWatch, PatternSource, reply
 
 
 class PatternNode(Node):
@@ -37,7 +35,6 @@ class PatternNode(Node):
         self.worker = LatestWorker("pattern-parse")
         self.create_subscription(String, PATTERN_TEXT, self._on_text, 10)
         self.create_service(LoadPattern, "~/load_pattern", self._on_service)
-
         path = self.get_parameter("pattern_file").value
         self.watch = FileWatch(path) if path else None
         if self.watch:
@@ -45,7 +42,7 @@ class PatternNode(Node):
             self._poll()
         else:
             name = self.get_parameter("tying").value
-            self.worker.submit(lambda: (load_named(name), _named_text(name)),
+            self.worker.submit(lambda: (load_named(name), named_text(name)),  # the text, for replays
                                lambda res, exc: self._named_done(name, res, exc))
 
     # -- callbacks: submit and return ---------------------------------------------------------------------------
@@ -73,63 +70,39 @@ class PatternNode(Node):
 
         self.worker.submit(lambda: self.source.load(text, "<service>", fmt, force=True, commit=False), finish,
                            dropped=lambda: done.set_result((None, None)))
-        out, exc = await done
-        if out is None and exc is None:
-            resp.success, resp.message = False, "superseded by a newer pattern before it was published"
-        else:
-            resp.success = bool(exc is None and out.ok)
-            resp.message = "ok" if resp.success else str(exc or out.error)
+        resp.success, resp.message = reply(*await done)
         resp.generation = self.source.generation
         return resp
 
     # -- results (worker thread) ---------------------------------------------------------------------------------
     def _named_done(self, name, res, exc):
         if exc is not None:
-            self.status.error(getattr(exc, "code", "unknown_tying"), str(exc), source=name)
-            return
-        topo, text = res
-        self._publish(topo, f"<tying:{name}>", text)
+            return self.status.error(getattr(exc, "code", "unknown_tying"), str(exc), source=name)
+        self.source.generation += 1   # a named tying bypasses the source: count it here
+        self._publish(*res, f"<tying:{name}>")
 
     def _handle(self, outcome, source, exc=None):
-        if exc is not None:
-            self._report(exc, source)
-        elif outcome is None:
-            return
-        elif outcome.ok:
-            self._publish(outcome.topology, source, outcome.text, counted=True)
-        else:
-            self._report(outcome.error, source)
+        exc = exc or (outcome is not None and not outcome.ok and outcome.error)
+        if exc:
+            self.status.error(getattr(exc, "code", "parse_error"), str(exc), source=source,
+                              line=getattr(exc, "line", 0) or 0, column=getattr(exc, "column", 0) or 0,
+                              generation=self.source.generation)
+        elif outcome is not None:
+            self._publish(outcome.topology, outcome.text, source)
 
-    def _report(self, exc, source):
-        self.status.error(getattr(exc, "code", "parse_error"), str(exc), source=source,
-                          line=getattr(exc, "line", 0) or 0, column=getattr(exc, "column", 0) or 0,
-                          generation=self.source.generation)
-
-    def _publish(self, topo, source, text, counted=False):
-        if not counted:
-            self.source.generation += 1
+    def _publish(self, topo, text, source):
         msg = fill(TopologyMsg(), convert.to_fields(topo))
-        msg.generation = self.source.generation
-        msg.source = source
-        msg.pattern_text = text
+        msg.generation, msg.source, msg.pattern_text = self.source.generation, source, text
         msg.header.stamp = self.get_clock().now().to_msg()
         self.pub.publish(msg)
-        self.status.ok(f"topology {msg.generation}: {len(topo.loops)} loops, {len(topo.rows)} rows from {source}"
-                       f" (machine {topo.profile}, {len(topo.warnings)} warnings)", source=source,
-                       generation=msg.generation)
+        self.status.ok(node_options.summary(topo, msg.generation, source), source=source, generation=msg.generation)
         report = node_options.warning_report(topo, msg.generation)   # one WARN after the OK, listing them
         if report:
             code, text, line, column = report
-            self.status.report(Status.WARN, code, text, source=source, line=line, column=column,
-                               generation=msg.generation)
+            self.status.warn(code, text, source=source, line=line, column=column, generation=msg.generation)
 
     def close(self):
         self.worker.close()
-
-
-def _named_text(name: str) -> str:
-    from . import named_text  # the library ships the pattern files; publish their text for replays
-    return named_text(name)
 
 
 def main(argv=None):

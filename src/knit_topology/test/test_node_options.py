@@ -33,3 +33,16 @@ def test_warning_report_lists_every_warning_in_one_message():
     assert text.startswith("topology 7: 2 warning(s): p.k:5:1: warning: transfer from empty needle f3")
     assert "2 times" in text and "p.k:7:1: warning: extension 'x-odd'" in text
     assert node_options.warning_report(kt.parse_alphabet("gg"), 1) is None
+
+
+def test_summary_and_load_replies():
+    from knit_topology.errors import PatternError
+    from knit_topology.live import Outcome, reply
+    t = kt.parse_alphabet("gg\ngg")
+    assert node_options.summary(t, 3, "a.knit") == \
+        f"topology 3: {len(t.loops)} loops, 2 rows from a.knit (machine {t.profile}, 0 warnings)"
+    assert reply(Outcome(True, t, None), None) == (True, "ok")
+    bad = PatternError("bad row")
+    assert reply(Outcome(False, None, bad), None) == (False, str(bad))
+    assert reply(None, RuntimeError("boom")) == (False, "boom")
+    assert reply(None, None) == (False, "superseded by a newer pattern before it was published")
