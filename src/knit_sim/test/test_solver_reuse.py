@@ -1,7 +1,6 @@
 """The Newton solver's mechanisms, each asserted on what it does: factorization reuse and refresh policy (counted),
 the scale-aware stopping test, BDF2's constrained start and variable step, PSD iteration matrices."""
 import numpy as np
-import pytest
 
 from knit_sim import IntegratorOptions, Model, Simulator, State, StepContext, step
 from knit_sim.newton import SolverData
