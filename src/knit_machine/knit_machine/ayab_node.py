@@ -48,7 +48,7 @@ class AyabNode(Node):
             return
         self.link = AyabLink(g["port"], host)
         self._job = f"{g['machine']} on {g['port']}: {summary}"
-        self._clock = JobClock(time.monotonic())
+        self._job_clock = JobClock(time.monotonic())
         self.create_service(Trigger, "~/pause", self._srv_pause)
         self.create_service(Trigger, "~/resume", self._srv_resume)
         self.create_service(SetNextRow, "~/set_next_row", self._srv_next_row)
@@ -59,9 +59,9 @@ class AyabNode(Node):
     def _poll(self):
         if self.link is None:
             return
-        if not self._clock.started:  # open the device once the twin listens
+        if not self._job_clock.started:  # open the device once the twin listens
             p = self.get_parameter
-            if self._clock.step(time.monotonic(), self.out.listeners(), int(p("min_subscribers").value),
+            if self._job_clock.step(time.monotonic(), self.out.listeners(), int(p("min_subscribers").value),
                                 float(p("start_timeout").value))[0] is None:
                 return
             self.out.publish(self.link.open())

@@ -55,7 +55,7 @@ class VirtualMachineNode(Node):
         self.vm, summary, warning = build_job(program, **{n: self.get_parameter(n).value for n in JOB_DEFAULTS})
         if warning:
             self.status.warn("fault_never_happens", warning, source=source)
-        self._clock, self._announced_done = JobClock(time.monotonic(), JOB_DELAY), False
+        self._job_clock, self._announced_done = JobClock(time.monotonic(), JOB_DELAY), False
         self.out.publish(self.vm.start_events())
         self.status.ok(f"job {source}: {summary}", source=source)
 
@@ -63,7 +63,7 @@ class VirtualMachineNode(Node):
         if self.vm is None:
             return
         p = self.get_parameter
-        dt, note = self._clock.step(time.monotonic(), self.out.listeners(), p("min_subscribers").value,
+        dt, note = self._job_clock.step(time.monotonic(), self.out.listeners(), p("min_subscribers").value,
                                     float(p("start_timeout").value))
         if note:
             self.get_logger().info(note)
@@ -88,7 +88,7 @@ class VirtualMachineNode(Node):
         resp.message = getattr(self.vm, action)()
         resp.success = self.vm.state == PAUSED if action == "pause" else resp.message == "resumed"
         if action == "resume":
-            self._clock.resume(time.monotonic())
+            self._job_clock.resume(time.monotonic())
         self._state()
         return resp
 
