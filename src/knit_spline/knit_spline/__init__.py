@@ -1,0 +1,8 @@
+"""knit_spline: the yarns' cubic 4-point spline curves (numpy only): bases, evaluation, derivatives, sampling."""
+from .basis import (CARDINAL_CONST, CARDINAL_TENSION, SplineBasis, cardinal_weights, catmull_rom, combine, powers,
+                    uniform_bspline)
+from .sampling import grid, midpoints, params, polyline, polyline_length, segment_weights, stacked_segments
+
+__all__ = ["CARDINAL_CONST", "CARDINAL_TENSION", "SplineBasis", "cardinal_weights", "catmull_rom", "combine",
+           "powers", "uniform_bspline", "grid", "midpoints", "polyline", "polyline_length", "params",
+           "segment_weights", "stacked_segments"]
