@@ -2,7 +2,7 @@
 
 Usage: tools/run.sh python bench/bench_default_scene.py [--T 1.0] [--ref-dt 0.01] [--scene hanging_swatch]
 Against another engine (e.g. a checkout of an older commit at DIR): prefix the command with
-PYTHONPATH=DIR/src/knit_sim:DIR/src/knit_geometry:DIR/src/knit_topology:$PYTHONPATH inside tools/run.sh bash -c.
+PYTHONPATH=DIR/src/knit_sim:DIR/src/knit_spline:DIR/src/knit_geometry:DIR/src/knit_topology:$PYTHONPATH inside tools/run.sh bash -c.
 The error is measured against a run of the same scene with a small step and Newton converged to 1e-9 m\n(the baseline, in the same run):
 RMS over control points of |q - q_ref| at time T, as a percentage of the RMS displacement |q_ref - q_rest|.
 """

@@ -8,5 +8,5 @@ base=$1; shift
 here=$(cd "$(dirname "$0")" && pwd)
 echo "== this tree"; python "$here/bench_default_scene.py" "$@"
 echo "== baseline $base"
-PYTHONPATH="$base/src/knit_sim:$base/src/knit_geometry:$base/src/knit_topology:${PYTHONPATH:-}" \
+PYTHONPATH="$base/src/knit_sim:$base/src/knit_spline:$base/src/knit_geometry:$base/src/knit_topology:${PYTHONPATH:-}" \
   python "$here/bench_default_scene.py" "$@"

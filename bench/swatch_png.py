@@ -14,10 +14,12 @@ import zlib
 import numpy as np
 
 HERE = os.path.dirname(os.path.abspath(__file__))
-sys.path.insert(0, os.path.join(HERE, "..", "src", "knit_sim"))
+for _pkg in ("knit_sim", "knit_spline"):
+    sys.path.insert(0, os.path.join(HERE, "..", "src", _pkg))
 
-from knit_sim import Simulator, catmull_rom  # noqa: E402
+from knit_sim import Simulator  # noqa: E402
 from knit_sim.synthetic import hanging_swatch  # noqa: E402
+from knit_spline import catmull_rom  # noqa: E402
 
 
 def write_png(path, img):

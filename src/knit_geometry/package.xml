@@ -11,7 +11,7 @@
   <exec_depend>knit_interfaces</exec_depend>
   <exec_depend>knit_ros</exec_depend>
   <exec_depend>knit_topology</exec_depend>
-  <exec_depend>knit_sim</exec_depend>
+  <exec_depend>knit_spline</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>visualization_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>

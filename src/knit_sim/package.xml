@@ -10,6 +10,7 @@
   <exec_depend>rclpy</exec_depend>
   <exec_depend>knit_interfaces</exec_depend>
   <exec_depend>knit_ros</exec_depend>
+  <exec_depend>knit_spline</exec_depend>
   <exec_depend>knit_topology</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>

@@ -28,6 +28,7 @@ import rerun as rr
 import rerun.blueprint as rrb
 
 from knit_ros import limits as budgets
+from knit_spline import cardinal_weights, combine, params, stacked_segments
 from knit_ros import topics as _topics  # the graph's topic names and QoS, plain data
 
 APP_ID = 'knit_twin'
@@ -60,11 +61,6 @@ PALETTE = np.array([  # 0xRRGGBBAA, colour-blind friendly-ish, cycled per yarn
 BED_COLORS = np.array([0xFFD700FF, 0x00CED1FF], dtype=np.uint32)  # front, back
 CONTACT_COLOR = 0xFF00FFFF
 
-# Catmull-Rom blending coefficients are linear in the tension t: C(t) = CR_A + t * CR_B
-# (same matrix as knit_sim.spline.catmull_rom, columns = powers u^0..u^3).
-CR_A = np.array([[0, 0, 0, 0], [1, 0, -3, 2], [0, 0, 3, -2], [0, 0, 0, 0]], dtype=float)
-CR_B = np.array([[0, -1, 2, -1], [0, 0, 1, -1], [0, 1, -2, 1], [0, 0, -1, 1]], dtype=float)
-
 
 class InputError(ValueError):
     """A message the bridge cannot draw; the text names topic, field and index."""
@@ -80,10 +76,6 @@ class InputLimitError(InputError):
 
 def _np(x, dtype) -> np.ndarray:
     return np.asarray(x, dtype=dtype)
-
-
-def _powers(u: np.ndarray) -> np.ndarray:
-    return np.stack([np.ones_like(u), u, u * u, u * u * u], axis=-1)
 
 
 def entity_name(s: str) -> str:
@@ -129,32 +121,22 @@ class YarnGeometry:
             raise InputError(f'{where}: yarn radius must be finite and > 0 (m)')
         self.offsets, self.points, self.tension, self.radius = off, pts.reshape(-1, 3), tension, radius
         self.n_yarns = ny
-        nseg = n - 3
-        self.nseg = nseg
-        self.seg_yarn = np.repeat(np.arange(ny), nseg)
-        first = np.concatenate([[0], np.cumsum(nseg)[:-1]])
-        local = np.arange(len(self.seg_yarn)) - first[self.seg_yarn]
-        self.seg_start = off[:-1][self.seg_yarn] + local        # global index of q_j
-        self.seg_last = local == nseg[self.seg_yarn] - 1
+        self.nseg = n - 3
+        self.seg_start, self.seg_yarn = stacked_segments(n)     # global index of q_j, yarn
+        self.seg_last = self.seg_start + 4 == off[1:][self.seg_yarn]
 
     def evaluate(self, seg_start: np.ndarray, seg_yarn: np.ndarray, u: np.ndarray) -> np.ndarray:
         """Points at (segment, u) pairs, any yarns: (...,) -> (..., 3)."""
-        pw = _powers(np.asarray(u, float))
-        w = pw @ CR_A.T + self.tension[seg_yarn][..., None] * (pw @ CR_B.T)   # (..., 4)
-        q = self.points[seg_start[..., None] + np.arange(4)]                 # (..., 4, 3)
-        return np.einsum('...k,...kd->...d', w, q)
+        return combine(cardinal_weights(u, self.tension[seg_yarn]), self.points, seg_start)
 
     def sample_segments(self, per_segment: int) -> np.ndarray:
         """Every spline segment sampled at per_segment+1 parameters in [0,1]: (S, K, 3)."""
-        u = np.linspace(0.0, 1.0, per_segment + 1)
-        pw = _powers(u)
-        wa, wb = pw @ CR_A.T, pw @ CR_B.T                                     # (K, 4)
-        w = wa[None] + self.tension[self.seg_yarn][:, None, None] * wb[None]  # (S, K, 4)
-        q = self.points[self.seg_start[:, None] + np.arange(4)]               # (S, 4, 3)
+        w = cardinal_weights(params(per_segment, end=True)[None], self.tension[self.seg_yarn][:, None])  # (S, K, 4)
+        q = self.points[self.seg_start[:, None] + np.arange(4)]               # (S, 4, 3): gathered once, not K times
         return np.einsum('skc,scd->skd', w, q)
 
     def polylines(self, per_segment: int):
-        """One polyline per yarn, identical to spline.sample(points, per_segment): (flat, offsets)."""
+        """One polyline per yarn, identical to knit_spline.polyline(basis, points, per_segment): (flat, offsets)."""
         seg = self.sample_segments(per_segment)
         keep = np.ones(seg.shape[:2], bool)
         keep[:, -1] = self.seg_last

@@ -1,8 +1,4 @@
 """Pure tests of the Rerun building code (no ROS graph, in-memory recordings)."""
-import importlib.util
-import sys
-from pathlib import Path
-
 import numpy as np
 import pyarrow as pa
 import pytest
@@ -11,21 +7,12 @@ from rerun.chunk import RrdReader
 
 import synth
 from knit_bridge import rrd_build, rrd_sinks
+from knit_spline import catmull_rom
 
 rr.set_strict_mode(True)
-ROOT = Path(__file__).resolve().parents[3]
-
-
-def _spline():
-    spec = importlib.util.spec_from_file_location('knit_spline', ROOT / 'src/knit_sim/knit_sim/spline.py')
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules['knit_spline'] = mod
-    spec.loader.exec_module(mod)
-    return mod
 
 
 def test_vectorized_polylines_equal_reference_spline_per_yarn():
-    spline = _spline()
     msg = synth.yarn_state(4, [20, 160, 37, 4], 0.3)
     tension = np.array([0.5, 0.3, 1.0, 2.0])
     msg.yarns.tension = tension.tolist()
@@ -34,7 +21,7 @@ def test_vectorized_polylines_equal_reference_spline_per_yarn():
     pts = np.asarray(msg.yarns.points).reshape(-1, 3)
     po = np.asarray(msg.yarns.point_offsets)
     for i in range(4):
-        ref = spline.catmull_rom(tension[i]).sample(pts[po[i]:po[i + 1]], 5)
+        ref = catmull_rom(tension[i]).sample(pts[po[i]:po[i + 1]], 5)
         np.testing.assert_allclose(flat[offs[i]:offs[i + 1]], ref, atol=1e-15)
     seg = geo.sample_segments(5)
     assert seg.shape == (17 + 157 + 34 + 1, 6, 3)

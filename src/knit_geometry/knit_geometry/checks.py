@@ -11,7 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import cKDTree
 
-from knit_sim.spline import catmull_rom
+from knit_spline import catmull_rom, grid, polyline
 
 
 def sample_yarns(rest, per_segment: int = 12):
@@ -20,11 +20,7 @@ def sample_yarns(rest, per_segment: int = 12):
     pts, yid, arc, seg, uu = [], [], [], [], []
     for i, q in enumerate(rest.yarns):
         basis = catmull_rom(float(rest.tension[i]))
-        nseg = len(q) - 3
-        u = np.linspace(0.0, 1.0, per_segment, endpoint=False)
-        s = np.repeat(np.arange(nseg), per_segment)
-        u = np.tile(u, nseg)
-        s = np.append(s, nseg - 1); u = np.append(u, 1.0)
+        s, u = grid(0, len(q) - 3, per_segment)
         p = basis.evaluate(q, s, u)
         a = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(p, axis=0), axis=1))])
         pts.append(p); yid.append(np.full(len(p), i)); arc.append(a); seg.append(s); uu.append(u)
@@ -72,11 +68,7 @@ def _loop_samples(rest, loop: int, seg_lo: int, seg_hi: int, per: int):
     y = int(rest.stitch_yarn[loop])
     q = rest.yarns[y]
     b = int(rest.stitch_segment_begin[loop])
-    basis = catmull_rom(float(rest.tension[y]))
-    s = np.repeat(np.arange(b + seg_lo, b + seg_hi), per)
-    u = np.tile(np.linspace(0, 1, per, endpoint=False), seg_hi - seg_lo)
-    s = np.append(s, b + seg_hi - 1); u = np.append(u, 1.0)
-    return basis.evaluate(q, s, u)
+    return polyline(catmull_rom(float(rest.tension[y])), q, per, b + seg_lo, b + seg_hi)
 
 
 def _seg_tri(P0, P1, A, B, C, eps=1e-15):

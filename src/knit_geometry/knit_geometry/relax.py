@@ -12,20 +12,15 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import cKDTree
 
-from knit_sim.spline import catmull_rom
+from knit_spline import catmull_rom, params, stacked_segments
 
 
-def _samples(yarns, offsets, tension, per):
-    segs, us, yid = [], [], []
-    for i, q in enumerate(yarns):
-        nseg = len(q) - 3
-        u = np.linspace(0.0, 1.0, per, endpoint=False)
-        segs.append(np.repeat(np.arange(nseg), per)); us.append(np.tile(u, nseg)); yid.append(np.full(nseg * per, i))
-    seg, u, yid = np.concatenate(segs), np.concatenate(us), np.concatenate(yid)
+def _samples(yarns, tension, per):
+    start, yarn = stacked_segments([len(q) for q in yarns])
     # every segment is sampled at the same u: the basis weights of one segment, repeated
-    W = np.tile(catmull_rom(tension).weights(np.linspace(0.0, 1.0, per, endpoint=False)), (len(u) // per, 1))
-    I = offsets[yid][:, None] + seg[:, None] + np.arange(4)             # (m, 4) global control points
-    return W, I, yid
+    W = np.tile(catmull_rom(tension).weights(params(per)), (len(start), 1))
+    I = np.repeat(start, per)[:, None] + np.arange(4)                   # (m, 4) global control points
+    return W, I, np.repeat(yarn, per)
 
 
 def relax_clearance(yarns, tension: float, radius: float, target_ratio: float = 2.05,
@@ -44,7 +39,7 @@ def relax_clearance(yarns, tension: float, radius: float, target_ratio: float = 
     sizes = np.array([len(y) for y in yarns])
     offsets = np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64)
     q = np.concatenate(yarns, axis=0).copy()
-    W, I, yid = _samples(yarns, offsets, tension, per_segment)
+    W, I, yid = _samples(yarns, tension, per_segment)
     target = target_ratio * radius
     ex = exclude_ratio * radius
     used = 0

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from knit_sim.spline import catmull_rom
+from knit_spline import catmull_rom, polyline
 
 FRONT_COLOURS = np.array([[222, 96, 52], [240, 170, 60]], dtype=np.uint8)
 BACK_COLOURS = np.array([[52, 110, 200], [90, 190, 210]], dtype=np.uint8)
@@ -56,11 +56,7 @@ def strips(rest, per_segment: int = 10, rows=None):
         if cur < len(q) - 3:
             full.append((cur, len(q) - 3, -1))
         for b, e, k in full:
-            u = np.linspace(0.0, 1.0, per_segment, endpoint=False)
-            seg = np.repeat(np.arange(b, e), per_segment)
-            pts = basis.evaluate(q, seg, np.tile(u, e - b))
-            pts = np.vstack([pts, basis.evaluate(q, np.array([e - 1]), np.array([1.0]))])
-            out.append(pts)
+            out.append(polyline(basis, q, per_segment, b, e))
             if k < 0:
                 cols.append(TURN_COLOUR)
             else:

@@ -9,7 +9,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from knit_sim.spline import catmull_rom
+from knit_spline import catmull_rom, params
 
 from . import budget
 from .params import GeometryError, GeometryParams
@@ -182,9 +182,7 @@ def _assemble(topo, f: LoopFrames, kn: np.ndarray, p: GeometryParams):
 # ---------------------------------------------------------------------------------------------------
 def _eval_global(basis, q, off, seg, u):
     """Points on yarns: off (k,) global offsets, seg/u (k, m) -> (k, m, 3)."""
-    W = basis.weights(u)                                          # (k, m, 4)
-    idx = off[:, None, None] + seg[:, :, None] + np.arange(4)     # (k, m, 4)
-    return np.einsum("kmj,kmjd->kmd", W, q[idx])
+    return basis.evaluate(q, off[:, None] + seg, u)
 
 
 def _d2(A, B):
@@ -201,7 +199,7 @@ def _closest(basis, q, off_a, sa, off_b, sb, per=8, refinements=2):
     """
     k = len(off_a)
     r = np.arange(k)
-    g = np.linspace(0.0, 1.0, per + 1)
+    g = params(per, end=True)
     A_seg = np.repeat(sa, per + 1, axis=1); A_u = np.tile(g, (k, sa.shape[1]))
     B_seg = np.repeat(sb, per + 1, axis=1); B_u = np.tile(g, (k, sb.shape[1]))
     step = 1.0 / per

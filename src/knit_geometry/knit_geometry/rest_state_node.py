@@ -18,7 +18,7 @@ from knit_ros.latest import LatestWorker
 from knit_ros.msgconv import arrays, fill
 from knit_ros.node import PublisherWatch, StatusReporter, run
 from knit_ros.qos import LATCHED, MARKERS, REST_STATE, TOPOLOGY, leased
-from knit_sim.spline import catmull_rom
+from knit_spline import catmull_rom
 from knit_topology import convert
 
 from . import GeometryParams, budget, build_rest_state, to_fields

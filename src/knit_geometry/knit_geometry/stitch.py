@@ -34,6 +34,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from knit_spline import catmull_rom, polyline_length
+
 from .params import GeometryError, GeometryParams
 
 # Knot table (k = 0..10) for direction +1.
@@ -205,8 +207,6 @@ def loop_knots(f: LoopFrames, p: GeometryParams) -> np.ndarray:
 
 def plain_stitch_length(p: GeometryParams, samples_per_segment: int = 64) -> float:
     """Yarn length (m) absorbed by one interior stitch of a plain jersey with parameters ``p``."""
-    from knit_sim.spline import catmull_rom
-
     f = LoopFrames(direction=np.array([1]), x_foot=np.zeros(1), x_head=np.zeros(1), y0=np.zeros(1),
                    yc=np.array([p.course_spacing]), bed_low=np.zeros(1, int), bed_high=np.zeros(1, int),
                    tuck=np.zeros(1, bool), level=np.zeros(1, int), stack=np.ones(1, int), feet_depth=np.zeros(1),
@@ -214,11 +214,3 @@ def plain_stitch_length(p: GeometryParams, samples_per_segment: int = 64) -> flo
     pts = loop_knots(f, p)[0]
     return float(polyline_length(catmull_rom(p.tension), pts, 0, 8, samples_per_segment))
 
-
-def polyline_length(basis, points: np.ndarray, seg_begin: int, seg_end: int, per_segment: int = 64) -> float:
-    """Arc length (m) of segments [seg_begin, seg_end) of one yarn, by dense polyline sampling."""
-    nseg = seg_end - seg_begin
-    u = np.linspace(0.0, 1.0, per_segment + 1)
-    seg = np.repeat(np.arange(seg_begin, seg_end), per_segment + 1)
-    xyz = basis.evaluate(points, seg, np.tile(u, nseg)).reshape(nseg, per_segment + 1, 3)
-    return float(np.linalg.norm(np.diff(xyz, axis=1), axis=-1).sum())

@@ -3,7 +3,7 @@ import pytest
 
 import knit_topology as kt
 from knit_geometry import GeometryParams, build_rest_state
-from knit_sim.spline import catmull_rom
+from knit_spline import catmull_rom
 
 import tyings
 

@@ -6,8 +6,7 @@ import pytest
 
 import knit_topology as kt
 from knit_geometry import GeometryError, GeometryParams, build_rest_state, to_fields
-from knit_geometry.stitch import polyline_length
-from knit_sim.spline import catmull_rom
+from knit_spline import catmull_rom, polyline_length
 
 import tyings
 

@@ -4,12 +4,11 @@ from .material import Material, Yarn, WOOL
 from .model import Model, State, IntegratorOptions, INTEGRATORS, build_model, Discretization, MassMatrix
 from .effects import EFFECTS, StepContext
 from .integrators import step, Simulator, StepInfo, project
-from .spline import SplineBasis, catmull_rom, uniform_bspline
 from .interop import binding_specs, yarns_from_rest_state
 
 __all__ = [
     "KnitSimError", "MaterialError", "ModelError", "SimulationError", "Material", "Yarn", "WOOL", "Model",
     "State", "IntegratorOptions", "INTEGRATORS", "build_model", "Discretization", "MassMatrix", "EFFECTS",
-    "StepContext", "step", "Simulator", "StepInfo", "project", "SplineBasis", "catmull_rom", "uniform_bspline",
+    "StepContext", "step", "Simulator", "StepInfo", "project",
     "binding_specs", "yarns_from_rest_state",
 ]

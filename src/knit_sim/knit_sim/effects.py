@@ -381,14 +381,14 @@ class Contact(Effect):
 
     def __init__(self, model, stiffness: float, samples_per_segment: int = 3, exclude_neighbors: int = 2):
         from .model import yarn_basis
+        from knit_spline import midpoints, segment_weights
         self.model = model
         self.k = _nonneg(self.name, "stiffness", stiffness)
         d = model.disc
         ns = int(samples_per_segment)
         if ns < 1:
             raise ModelError("contact: samples_per_segment must be >= 1")
-        u = (np.arange(ns) + 0.5) / ns
-        W = np.stack([yarn_basis(model.disc.yarns[y]).weights(u) for y in d.seg_yarn])   # (S, ns, 4)
+        W = segment_weights([yarn_basis(y) for y in d.yarns], d.seg_yarn, midpoints(ns))   # (S, ns, 4)
         self.W = W.reshape(-1, 4)
         self.sidx = np.repeat(d.seg_idx, ns, axis=0)                                   # (P, 4)
         self.sseg = np.repeat(np.arange(d.n_segments), ns)

@@ -14,9 +14,10 @@ import numpy as np
 import scipy.linalg as sla
 import scipy.sparse as sp
 
+from knit_spline import SplineBasis, catmull_rom, uniform_bspline
+
 from .errors import ModelError
 from .material import Material, Yarn
-from .spline import SplineBasis, catmull_rom, uniform_bspline
 
 
 def gauss_legendre01(n: int) -> tuple[np.ndarray, np.ndarray]:

@@ -6,7 +6,7 @@ import knit_geometry as kg
 import knit_topology as kt
 from knit_sim.runner import SimRunner
 from knit_sim.scene import load_scene
-from knit_sim.spline import catmull_rom
+from knit_spline import catmull_rom
 
 
 def _contact_points(rest_fields, q, side):

@@ -21,7 +21,7 @@ def test_total_mass_is_lambda_L_for_a_curved_yarn():
     pts = np.stack([0.01 * np.cos(s), 0.01 * np.sin(s), 0.002 * s], 1)
     lam = 2e-4
     m = Model([Yarn(pts, 0.5, 1e-4, lam)], Material(EA=1.0, EI=1e-6), [])
-    from knit_sim import catmull_rom
+    from knit_spline import catmull_rom
     dense = catmull_rom(0.5).sample(pts, 4000)
     L = np.sum(np.linalg.norm(np.diff(dense, axis=0), axis=1))
     assert m.mass.total == pytest.approx(lam * L, rel=1e-6)
