@@ -7,6 +7,12 @@
   <maintainer email="knit-twin@example.com">knit twin team</maintainer>
   <license>Apache-2.0</license>
 
+  <exec_depend>knit_bench</exec_depend>
+  <exec_depend>knit_bridge</exec_depend>
+  <exec_depend>knit_geometry</exec_depend>
+  <exec_depend>knit_machine</exec_depend>
+  <exec_depend>knit_sim</exec_depend>
+  <exec_depend>knit_topology</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <test_depend>python3-pytest</test_depend>
 

@@ -12,11 +12,12 @@
   <exec_depend>knit_ros</exec_depend>
   <exec_depend>knit_topology</exec_depend>
   <exec_depend>knit_spline</exec_depend>
-  <exec_depend>std_msgs</exec_depend>
   <exec_depend>visualization_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
+  <exec_depend>python3-pil</exec_depend>
+  <exec_depend>python3-rerun-sdk-pip</exec_depend>
   <test_depend>python3-pytest</test_depend>
 
   <export>

@@ -15,7 +15,10 @@
   <exec_depend>std_srvs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>python3-serial</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
   <test_depend>python3-pytest</test_depend>
+  <test_depend>knit_geometry</test_depend>
+  <test_depend>knit_sim</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

@@ -10,16 +10,17 @@
   <exec_depend>rclpy</exec_depend>
   <exec_depend>knit_interfaces</exec_depend>
   <exec_depend>knit_ros</exec_depend>
-  <exec_depend>knit_spline</exec_depend>
-  <exec_depend>knit_topology</exec_depend>
-  <exec_depend>std_msgs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>std_srvs</exec_depend>
   <exec_depend>builtin_interfaces</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>knit_spline</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
   <test_depend>python3-pytest</test_depend>
+  <test_depend>knit_geometry</test_depend>
+  <test_depend>knit_topology</test_depend>
 
   <export>
     <build_type>ament_python</build_type>
