@@ -14,8 +14,8 @@ All quantities in SI units (m, kg, s, N).
 """
 from .budget import REST_LIMITS, RestStateLimitError, estimate
 from .params import GeometryError, GeometryParams
-from .rest_state import Bindings, RestState, build_rest_state, to_fields
+from .rest_state import BindingRows, RestState, build_rest_state, to_fields
 from .stitch import plain_stitch_length
 
-__all__ = ["REST_LIMITS", "RestStateLimitError", "estimate", "GeometryError", "GeometryParams", "Bindings", "RestState", "build_rest_state", "to_fields",
+__all__ = ["REST_LIMITS", "RestStateLimitError", "estimate", "GeometryError", "GeometryParams", "BindingRows", "RestState", "build_rest_state", "to_fields",
            "plain_stitch_length"]

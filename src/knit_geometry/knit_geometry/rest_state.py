@@ -21,9 +21,10 @@ TURN_REACH = 0.38        # how far (needle pitches) a turn bulges outside the la
 
 
 @dataclass(frozen=True)
-class Bindings:
-    """Stitch bindings (Bindings.msg).  Constraint k: sum_m weight[m] q[point_index[m]] = 0 (m), same
-    weights for x, y and z, m in [row_offsets[k], row_offsets[k+1]).  Spring k: d_k = sum weight q (m)."""
+class BindingRows:
+    """Stitch bindings: the rows of Bindings.msg (knit_sim's Bindings effect is the constraint made of them).
+    Constraint k: sum_m weight[m] q[point_index[m]] = 0 (m), same weights for x, y and z,
+    m in [row_offsets[k], row_offsets[k+1]).  Spring k: d_k = sum weight q (m)."""
 
     row_offsets: np.ndarray         # uint32 (n_constraints + 1)
     point_index: np.ndarray         # uint32, GLOBAL control point index
@@ -92,7 +93,7 @@ class RestState:
     stitch_segment_end: np.ndarray
     bonding_points: np.ndarray      # (n_stitches, 4, 3) m: bottom-left, top-left, top-right, bottom-right
     bonding_bed: np.ndarray         # (n_stitches, 4) uint8: 0 front, 1 back
-    bindings: Bindings
+    bindings: BindingRows
     needle_pitch: float             # m
     bed_spacing: float              # m
     course_spacing: float           # m
@@ -259,7 +260,7 @@ def _affine(q, pt_idx, pt_w, g, what_pairs, pairs):
     return idx, w
 
 
-def _bindings(topo, p: GeometryParams, yarns, offsets, stitch_yarn, knot1_index, basis) -> Bindings:
+def _bindings(topo, p: GeometryParams, yarns, offsets, stitch_yarn, knot1_index, basis) -> BindingRows:
     pairs = topo.pull_through_pairs()
     npair = len(pairs)
     q = np.concatenate(yarns, axis=0)
@@ -303,7 +304,7 @@ def _bindings(topo, p: GeometryParams, yarns, offsets, stitch_yarn, knot1_index,
     w = np.stack(rows_w, axis=1).reshape(-1, 9)
     cont = [np.stack([ct[j] for ct in contacts], axis=1).reshape(-1) for j in range(4)]
     u32 = lambda x: np.asarray(x, dtype=np.uint32)
-    return Bindings(
+    return BindingRows(
         row_offsets=u32(np.arange(0, 9 * len(idx) + 1, 9)), point_index=u32(idx.reshape(-1)),
         weight=w.reshape(-1).astype(np.float64), constraint_pull=u32(np.repeat(kpair, m)),
         contact_yarn_a=u32(np.repeat(yc_a, m)), contact_segment_a=u32(cont[0]), contact_u_a=cont[1].astype(float),

@@ -9,10 +9,11 @@ written to. Methods:
   with knit_sim.newton (IE: h_e = h, xhat = q0 + h v0; midpoint: x = q_1/2, h_e = h/2, xhat = q0 + h_e v0;
   BDF2: the variable-step formula, omega = h / h_prev, alpha = ((1+omega)^2 q0 - omega^2 q_-1) / (1 + 2 omega),
   h_e = h (1+omega) / (1+2 omega), xhat = alpha + h_e (same combination of v0, v_-1): a step-size change needs
-  no restart). BDF2's first step (and the first after an edit without history) is an implicit Euler step: a
-  history extrapolated with the acceleration a0 is exact to O(h^3) but a0 of a pinned, stiff yarn in a state that
-  was not reached by stepping (an edit, a reset) is dominated by its stiffest, lightest modes and ruins the
-  predictor; one extra factorization per start is the price.
+  no restart). BDF2's first step (and the first after an edit without history) starts from the exact history
+  (q0, v = 0) when the state is at rest and unloaded (a fresh start), so it uses the factor it keeps using; else it
+  is one implicit Euler step: a history extrapolated with the acceleration a0 is exact to O(h^3) but a0 of a pinned,
+  stiff yarn in a state that was not reached by stepping (an edit, a reset) is dominated by its stiffest, lightest
+  modes and ruins the predictor; one extra factorization per such start is the price.
 Constraints are enforced at the position level in every step (linear: exact), so there is no drift to control.
 After each accepted step the stateful effects (the bending frame) advance their State.aux.
 """

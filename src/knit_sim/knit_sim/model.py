@@ -373,6 +373,3 @@ class Model:
         from .effects import StepContext
         return self.evaluate(q, StepContext.explicit(t, v, aux))[1]
 
-
-def build_model(yarns, material, effects=(), integrator="implicit_euler", **kw) -> Model:
-    return Model(yarns, material, effects, integrator, **kw)

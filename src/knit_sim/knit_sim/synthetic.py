@@ -1,5 +1,6 @@
-"""Synthetic jersey-like swatch (rest yarns + binding rows in the Bindings.msg layout) for tests and benches,
-until knit_geometry.build_rest_state delivers real jersey bindings. Not a knitting model: rows are 3D wavy
+"""Synthetic jersey-like swatch (rest yarns + binding rows in the Bindings.msg layout) for tests and benches
+that need a small, fast, knit_geometry-free model (real jersey: knit_geometry.build_rest_state, then
+knit_sim.interop). Not a knitting model: rows are 3D wavy
 yarns (8 segments per stitch, 8N+3 control points per row, like the paper) stacked downwards in the x-z
 plane, alternate rows in opposite phase so that the troughs of row r dip below the crests of row r+1 (and pass
 them in depth, y); each stitch ties 2 control points of row r at such an overlap to an affine combination of 5
