@@ -9,7 +9,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from knit_sim.spline import catmull_rom
+from knit_spline import catmull_rom, params
 
 from . import budget
 from .params import GeometryError, GeometryParams
@@ -21,9 +21,10 @@ TURN_REACH = 0.38        # how far (needle pitches) a turn bulges outside the la
 
 
 @dataclass(frozen=True)
-class Bindings:
-    """Stitch bindings (Bindings.msg).  Constraint k: sum_m weight[m] q[point_index[m]] = 0 (m), same
-    weights for x, y and z, m in [row_offsets[k], row_offsets[k+1]).  Spring k: d_k = sum weight q (m)."""
+class BindingRows:
+    """Stitch bindings: the rows of Bindings.msg (knit_sim's Bindings effect is the constraint made of them).
+    Constraint k: sum_m weight[m] q[point_index[m]] = 0 (m), same weights for x, y and z,
+    m in [row_offsets[k], row_offsets[k+1]).  Spring k: d_k = sum weight q (m)."""
 
     row_offsets: np.ndarray         # uint32 (n_constraints + 1)
     point_index: np.ndarray         # uint32, GLOBAL control point index
@@ -92,7 +93,7 @@ class RestState:
     stitch_segment_end: np.ndarray
     bonding_points: np.ndarray      # (n_stitches, 4, 3) m: bottom-left, top-left, top-right, bottom-right
     bonding_bed: np.ndarray         # (n_stitches, 4) uint8: 0 front, 1 back
-    bindings: Bindings
+    bindings: BindingRows
     needle_pitch: float             # m
     bed_spacing: float              # m
     course_spacing: float           # m
@@ -182,9 +183,7 @@ def _assemble(topo, f: LoopFrames, kn: np.ndarray, p: GeometryParams):
 # ---------------------------------------------------------------------------------------------------
 def _eval_global(basis, q, off, seg, u):
     """Points on yarns: off (k,) global offsets, seg/u (k, m) -> (k, m, 3)."""
-    W = basis.weights(u)                                          # (k, m, 4)
-    idx = off[:, None, None] + seg[:, :, None] + np.arange(4)     # (k, m, 4)
-    return np.einsum("kmj,kmjd->kmd", W, q[idx])
+    return basis.evaluate(q, off[:, None] + seg, u)
 
 
 def _d2(A, B):
@@ -201,7 +200,7 @@ def _closest(basis, q, off_a, sa, off_b, sb, per=8, refinements=2):
     """
     k = len(off_a)
     r = np.arange(k)
-    g = np.linspace(0.0, 1.0, per + 1)
+    g = params(per, end=True)
     A_seg = np.repeat(sa, per + 1, axis=1); A_u = np.tile(g, (k, sa.shape[1]))
     B_seg = np.repeat(sb, per + 1, axis=1); B_u = np.tile(g, (k, sb.shape[1]))
     step = 1.0 / per
@@ -261,7 +260,7 @@ def _affine(q, pt_idx, pt_w, g, what_pairs, pairs):
     return idx, w
 
 
-def _bindings(topo, p: GeometryParams, yarns, offsets, stitch_yarn, knot1_index, basis) -> Bindings:
+def _bindings(topo, p: GeometryParams, yarns, offsets, stitch_yarn, knot1_index, basis) -> BindingRows:
     pairs = topo.pull_through_pairs()
     npair = len(pairs)
     q = np.concatenate(yarns, axis=0)
@@ -305,7 +304,7 @@ def _bindings(topo, p: GeometryParams, yarns, offsets, stitch_yarn, knot1_index,
     w = np.stack(rows_w, axis=1).reshape(-1, 9)
     cont = [np.stack([ct[j] for ct in contacts], axis=1).reshape(-1) for j in range(4)]
     u32 = lambda x: np.asarray(x, dtype=np.uint32)
-    return Bindings(
+    return BindingRows(
         row_offsets=u32(np.arange(0, 9 * len(idx) + 1, 9)), point_index=u32(idx.reshape(-1)),
         weight=w.reshape(-1).astype(np.float64), constraint_pull=u32(np.repeat(kpair, m)),
         contact_yarn_a=u32(np.repeat(yc_a, m)), contact_segment_a=u32(cont[0]), contact_u_a=cont[1].astype(float),
