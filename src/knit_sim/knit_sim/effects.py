@@ -510,7 +510,6 @@ class Bindings(ConstraintEffect):
         keep = ~np.asarray(drop, dtype=bool)
         new = copy.copy(self)
         new.G, new._zero = self.G[keep], self._zero[keep]
-        new.dropped = int((~keep).sum())
         if self.slider is not None:
             new.slider = self.slider.subset(keep)
         return new
