@@ -194,6 +194,10 @@ def test_graph_across_two_hosts_survives_a_cut_link(lab, scene, child_env, disco
         b.wait(lambda: any("[recorder]" in ln and f"recording {TOPOLOGY}" in ln for ln in b.lines),
                "the recorder on host B to record host A's topology")
 
+        # A watch counts a publisher alive only once it has heard its first liveliness assertion (under load that
+        # can come after the data): cut the link only once the rest_state node's watch is armed.
+        b.wait(lambda: any("[rest_state]" in ln and f"watching {TOPOLOGY}:" in ln for ln in b.lines),
+               "the rest_state node on host B to watch host A's pattern node")
         # Cut the link: the rest_state node on B says on /knit/status that the pattern node is gone.
         t_down = time.time()
         lab.link_down("a")

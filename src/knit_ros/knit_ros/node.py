@@ -101,6 +101,11 @@ class PublisherWatch:
                                 f"{WATCH_LEASE:g} s (publishing node(s) seen: {names}); their host is down "
                                 f"or the network link to it is cut; keeping the last good input",
                                 source=self._topic, generation=self._generation())
+        elif info.alive_count_change > 0 and not self.lost:
+            # Armed: from now on this publisher going silent is reported (tests wait for this line).
+            self._node.get_logger().info(f"watching {self._topic}: {info.alive_count} publisher(s) alive "
+                                         f"({', '.join(sorted(self._names)) or 'unknown node'}); one unheard "
+                                         f"for {WATCH_LEASE:g} s is reported lost")
         elif info.alive_count_change > 0 and self.lost:
             self.lost = info.not_alive_count
             self._status.report(Status.OK, "publisher_back",
