@@ -5,7 +5,8 @@ The matrix is the implicit step's [[M + h_e^2 H, s G^T], [s G, 0]] of the scene 
 H the PSD Gauss-Newton Hessian the solver factors. --drop bending removes an effect (a stiffness-deficient J: the
 case where full partial pivoting fills in without bound). Candidates that are not project dependencies are measured
 only when installed (pip install qdldl==0.1.9.post1 cholespy==2.2.0); the chosen one (SuperLU) always is.
-Accuracy: relative residual |A x - b| / |b| of a random right-hand side (1 = useless).
+Accuracy: relative residual |A x - b| / |b| of a random right-hand side (1 = useless). The chosen form eliminates
+the constraints (knit_sim.elimination) and factors the smaller SPD matrix T^T J T; its residual is that system's.
 """
 import argparse
 import time
@@ -18,6 +19,7 @@ import yaml
 import knit_geometry as kg
 import knit_topology as kt
 from knit_sim.effects import StepContext
+from knit_sim.elimination import build
 from knit_sim.runner import SimRunner
 from knit_sim.scene import load_scene, parse_scene
 
@@ -34,7 +36,7 @@ def kkt(scene_name, drop):
     h_e = 2.0 / 3.0 * r.sim.dt
     H = m.hessian(q, StepContext.implicit_step(0.0, q, h_e, m.aux_of(m.initial_state())), psd=True)
     J = (m.mass.kron3() + h_e * h_e * H).tocsc()
-    return J, m.G3, float(np.median(np.abs(J.diagonal())))
+    return J, m.G, m.G3, float(np.median(np.abs(J.diagonal())))
 
 
 def timed(f):
@@ -48,7 +50,7 @@ def main():
     ap.add_argument("--scene", default="hanging_swatch")
     ap.add_argument("--drop", default="", help="leave this effect out of the scene")
     args = ap.parse_args()
-    J, G3, s = kkt(args.scene, args.drop)
+    J, G, G3, s = kkt(args.scene, args.drop)
     n, k = J.shape[0], G3.shape[0]
     A = sp.bmat([[J, s * G3.T], [s * G3, None]], format="csc")
     Aq = sp.bmat([[J, s * G3.T], [s * G3, -1e-10 * s * sp.identity(k)]], format="csc")   # quasi-definite
@@ -68,8 +70,20 @@ def main():
             continue
         lu, tf = timed(lambda: spla.splu(A, permc_spec="COLAMD", diag_pivot_thresh=thr))
         x, ts = timed(lambda: lu.solve(b))
-        report(f"SuperLU COLAMD, pivot threshold {thr}" + (" (chosen)" if thr == 0.1 else ""), tf, ts, x,
+        report(f"SuperLU COLAMD, pivot threshold {thr}" + (" (chosen without elimination)" if thr == 0.1 else ""),
+               tf, ts, x,
                extra=f"nnz(L+U) {lu.L.nnz + lu.U.nnz}")
+    e, tb = timed(lambda: build(G))
+    if e is None:
+        print("  constraints eliminated: this G allows no elimination")
+    else:
+        Jr, tr = timed(lambda: e.reduce(J))
+        lu, tf = timed(lambda: spla.splu(Jr, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.1,
+                                         options={"SymmetricMode": True}))
+        br = np.random.default_rng(1).random(Jr.shape[0])
+        x, ts = timed(lambda: lu.solve(br))
+        report("constraints eliminated, SPD T^T J T, MMD (chosen)", tr + tf, ts, x, M=Jr, rhs=br,
+               extra=f"nnz(L+U) {lu.L.nnz + lu.U.nnz}, {Jr.shape[0]} rows, elimination built in {tb:.3f} s")
     lu, tf = timed(lambda: spla.splu(Aq, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
                                      options={"SymmetricMode": True}))
     x, ts = timed(lambda: lu.solve(b))

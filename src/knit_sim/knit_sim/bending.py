@@ -25,7 +25,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from .assembly import scatter_points
 from .errors import MaterialError, ModelError
 
 
@@ -37,15 +36,25 @@ def _skew(v):
 
 
 def _dot(x, y):
-    return np.einsum("...d,...d->...", x, y)
+    return x[..., 0] * y[..., 0] + x[..., 1] * y[..., 1] + x[..., 2] * y[..., 2]
+
+
+def _cross(x, y):
+    """np.cross for (..., 3) arrays, ~3x faster on the engine's (S, G, 3) arrays (no axis juggling)."""
+    out = np.empty(np.broadcast_shapes(x.shape, y.shape))
+    x0, x1, x2, y0, y1, y2 = x[..., 0], x[..., 1], x[..., 2], y[..., 0], y[..., 1], y[..., 2]
+    np.subtract(x1 * y2, x2 * y1, out=out[..., 0])
+    np.subtract(x2 * y0, x0 * y2, out=out[..., 1])
+    np.subtract(x0 * y1, x1 * y0, out=out[..., 2])
+    return out
 
 
 def transport(t0: np.ndarray, t: np.ndarray, v: np.ndarray) -> np.ndarray:
     """Parallel transport of v (perpendicular to the unit vector t0) to the unit vector t: the rotation about
     t0 x t that takes t0 to t, P v = c v + b x v + (b.v)/(1+c) b with b = t0 x t, c = t0 . t."""
     c = _dot(t0, t)
-    b = np.cross(t0, t)
-    return c[..., None] * v + np.cross(b, v) + (_dot(b, v) / (1.0 + c))[..., None] * b
+    b = _cross(t0, t)
+    return c[..., None] * v + _cross(b, v) + (_dot(b, v) / (1.0 + c))[..., None] * b
 
 
 class Bending:
@@ -69,7 +78,7 @@ class Bending:
         a0, b0 = self._ab(d.rest_q)
         A0 = _dot(a0, a0)
         self.t0 = a0 / np.sqrt(A0)[..., None]
-        self.u0 = np.cross(a0, b0) / (A0 * np.sqrt(A0))[..., None]
+        self.u0 = _cross(a0, b0) / (A0 * np.sqrt(A0))[..., None]
         self.k0n = np.linalg.norm(self.u0, axis=-1)                            # |rest curvature| (1/m)
         for a in (self.t0, self.u0, self.k0n):
             a.setflags(write=False)
@@ -105,13 +114,13 @@ class Bending:
         k = self._orthonormal(transport(aux[0], t, aux[1]), t)
         if self.tau is None:
             return (t, k)
-        u = np.cross(a, b) / (A * np.sqrt(A))[..., None]
+        u = _cross(a, b) / (A * np.sqrt(A))[..., None]
         un2 = _dot(u, u)
-        phi = np.arctan2(_dot(np.cross(k, u), t), _dot(k, u))
+        phi = np.arctan2(_dot(_cross(k, u), t), _dot(k, u))
         frac = 1.0 if self.tau == 0 else 1.0 - np.exp(-dt / self.tau)
         w = frac * un2 / (un2 + (0.25 * self.k0n) ** 2 + 1e-300)
         ang = w * phi
-        k = np.cos(ang)[..., None] * k + np.sin(ang)[..., None] * np.cross(t, k)
+        k = np.cos(ang)[..., None] * k + np.sin(ang)[..., None] * _cross(t, k)
         return (t, self._orthonormal(k, t))
 
     # ----- energy, force, Hessian -------------------------------------------------------------------------------
@@ -125,10 +134,10 @@ class Bending:
         t = a / sA[..., None]
         t0, v = aux
         c = _dot(t0, t)
-        bb = np.cross(t0, t)
+        bb = _cross(t0, t)
         s = _dot(bb, v) / (1.0 + c)
-        k = c[..., None] * v + np.cross(bb, v) + s[..., None] * bb
-        cab = np.cross(a, b)
+        k = c[..., None] * v + _cross(bb, v) + s[..., None] * bb
+        cab = _cross(a, b)
         iA15 = 1.0 / (A * sA)
         u = cab * iA15[..., None]
         return a, b, A, sA, t, t0, v, c, bb, s, cab, iA15, u - k
@@ -140,21 +149,20 @@ class Bending:
     def evaluate(self, q, ctx, F):
         a, b, A, sA, t, t0, v, c, bb, s, cab, iA15, r = self._residual(q, self._aux(ctx))
         # d/da of u: (b x r)/|a|^3 - 3 a (cab.r)/|a|^5 ; of k through t: Jt^T D^T r ; d/db of u: (r x a)/|a|^3
-        DTr = (t0 * _dot(v, r)[..., None] - np.cross(t0, np.cross(v, r))
-               + self._ds(t0, v, c, bb) * _dot(bb, r)[..., None] - s[..., None] * np.cross(t0, r))
+        DTr = (t0 * _dot(v, r)[..., None] - _cross(t0, _cross(v, r))
+               + self._ds(t0, v, c, bb) * _dot(bb, r)[..., None] - s[..., None] * _cross(t0, r))
         JtDTr = (DTr - t * _dot(t, DTr)[..., None]) / sA[..., None]
-        ga = np.cross(b, r) * iA15[..., None] - 3.0 * a * (_dot(cab, r) * iA15 / A)[..., None] - JtDTr
-        gb = np.cross(r, a) * iA15[..., None]
+        ga = _cross(b, r) * iA15[..., None] - 3.0 * a * (_dot(cab, r) * iA15 / A)[..., None] - JtDTr
+        gb = _cross(r, a) * iA15[..., None]
         kB = self.kB[..., None]
-        per = np.matmul(self.quad.W12T, np.concatenate([kB * ga, kB * gb], axis=1))
-        F -= scatter_points(self.disc.seg_idx, per, self.model.n_points)
+        F -= self.quad.scatter(self.quad.W12, np.concatenate([kB * ga, kB * gb], axis=1), self.model.n_points)
         return 0.5 * float(np.sum(self.kB * _dot(r, r)))
 
     @staticmethod
     def _ds(t0, v, c, bb):
         """d s / d t for s = (b.v)/(1+c), b = t0 x t, c = t0.t."""
         ic = 1.0 / (1.0 + c)
-        return np.cross(v, t0) * ic[..., None] - t0 * (_dot(bb, v) * ic * ic)[..., None]
+        return _cross(v, t0) * ic[..., None] - t0 * (_dot(bb, v) * ic * ic)[..., None]
 
     def jacobians(self, q, aux):
         """J_a, J_b (S,G,3,3): d(u - k)/da and d(u - k)/db."""
@@ -185,4 +193,4 @@ class Bending:
 
     def curvature(self, q):
         a, b = self._ab(q)
-        return np.linalg.norm(np.cross(a, b), axis=-1) / np.linalg.norm(a, axis=-1) ** 3
+        return np.linalg.norm(_cross(a, b), axis=-1) / np.linalg.norm(a, axis=-1) ** 3

@@ -39,6 +39,8 @@ class SegmentQuadrature:
         self.n = int(n)
         if self.n < 1:
             raise ModelError(f"a quadrature needs >= 1 Gauss point, got {n}")
+        self._n_points = disc.n_points
+        self._ops: dict[int, tuple] = {}
         u, w = gauss_legendre01(self.n)
         self.gauss_u, self.gauss_w = u, w
         self.seg_idx = disc.seg_idx
@@ -50,8 +52,6 @@ class SegmentQuadrature:
                 dst.append(np.broadcast_to(b.weights(u, d), (ns, self.n, 4)))
         self.W0, self.W1, self.W2 = (np.ascontiguousarray(np.concatenate(a)) for a in (W0, W1, W2))
         self.W12 = np.ascontiguousarray(np.concatenate([self.W1, self.W2], axis=1))
-        self.W12T = np.ascontiguousarray(self.W12.transpose(0, 2, 1))
-        self.W1T = np.ascontiguousarray(self.W1.transpose(0, 2, 1))
         a0 = self.tangent(disc.rest_q)
         self.a0 = a0
         self.a0n = np.linalg.norm(a0, axis=-1)
@@ -61,7 +61,7 @@ class SegmentQuadrature:
             raise ModelError(f"degenerate rest tangent (zero length) in segment {s} (yarn {disc.seg_yarn[s]}),"
                              f" Gauss point {g}")
         self.dl = self.a0n * w
-        for name in ("W0", "W1", "W2", "W12", "W12T", "W1T", "a0", "a0n", "dl"):
+        for name in ("W0", "W1", "W2", "W12", "a0", "a0n", "dl"):
             getattr(self, name).setflags(write=False)
 
     @staticmethod
@@ -71,8 +71,27 @@ class SegmentQuadrature:
             disc._quads[n] = SegmentQuadrature(disc, n)
         return disc._quads[n]
 
+    def _operator(self, W):
+        """(B, B^T) for one of this quadrature's weight tables W (S, G', 4): B (S G', N) sparse maps positions to
+        the per-Gauss-point vectors, built once (a batched (S,G,4)@(S,4,3) matmul plus the fancy-index copy cost
+        ~10x more per call than one sparse product with three columns)."""
+        op = self._ops.get(id(W))
+        if op is None:
+            S, G, _ = W.shape
+            rows = np.broadcast_to(np.arange(S * G).reshape(S, G, 1), W.shape)
+            cols = np.broadcast_to(self.seg_idx[:, None, :], W.shape)
+            B = sp.csr_matrix((W.ravel(), (rows.ravel(), cols.ravel())), shape=(S * G, self._n_points))
+            op = self._ops[id(W)] = (B, B.T.tocsr(), W)      # W kept: its id stays valid
+        return op
+
+    def _own(self, W) -> bool:
+        return any(W is t for t in (self.W0, self.W1, self.W2, self.W12))
+
     def _gather(self, q, W):
-        return np.matmul(W, q[self.seg_idx])       # (S,G,4) @ (S,4,3), batched BLAS
+        if not self._own(W):
+            return np.matmul(W, q[self.seg_idx])
+        B = self._operator(W)[0]
+        return (B @ q).reshape(W.shape[0], W.shape[1], q.shape[-1])
 
     def position(self, q):
         return self._gather(q, self.W0)
@@ -85,9 +104,10 @@ class SegmentQuadrature:
 
     def scatter(self, Wt: np.ndarray, g: np.ndarray, n_points: int) -> np.ndarray:
         """Generalized force from per-Gauss-point vectors: sum_g W[s,g,k] g[s,g,:] scattered to (N, 3)."""
+        if self._own(Wt) and n_points == self._n_points:
+            return self._operator(Wt)[1] @ g.reshape(-1, 3)
         from .assembly import scatter_points
-        WT = self.W1T if Wt is self.W1 else np.swapaxes(Wt, 1, 2)
-        return scatter_points(self.seg_idx, np.matmul(WT, g), n_points)
+        return scatter_points(self.seg_idx, np.matmul(np.swapaxes(Wt, 1, 2), g), n_points)
 
 
 class Discretization:
@@ -116,7 +136,7 @@ class Discretization:
         self.quad = SegmentQuadrature.of(self, self.n_gauss)
         qd = self.quad
         self.gauss_u, self.gauss_w = qd.gauss_u, qd.gauss_w
-        self.W0, self.W1, self.W2, self.W12, self.W12T, self.W1T = qd.W0, qd.W1, qd.W2, qd.W12, qd.W12T, qd.W1T
+        self.W0, self.W1, self.W2, self.W12 = qd.W0, qd.W1, qd.W2, qd.W12
         self.a0, self.a0n, self.dl = qd.a0, qd.a0n, qd.dl
 
     def position(self, q):
@@ -228,6 +248,7 @@ class IntegratorOptions:
 
 INTEGRATORS = ("symplectic_euler", "implicit_euler", "bdf2", "implicit_midpoint")
 REFRESH = ("slow", "always", "never")
+_UNBUILT = object()
 
 
 class Model:
@@ -298,6 +319,15 @@ class Model:
         else:
             self.G = sp.csr_matrix((0, self.n_points))
         self.G3 = sp.kron(self.G, sp.identity(3), format="csr") if self.n_constraints else None
+        self._elimination = _UNBUILT
+
+    def elimination(self):
+        """The constraints' elimination (knit_sim.elimination.Elimination), derived from G on first use (the
+        step's solver needs it, a model that is only inspected does not); None where G allows none."""
+        if self._elimination is _UNBUILT:
+            from .elimination import build
+            self._elimination = build(self.G)
+        return self._elimination
 
     def _drop_implied_bindings(self):
         held = np.zeros(self.n_points, bool)

@@ -57,14 +57,21 @@ class SolverData:
         self.counters["rebinds"] += 1
 
     # -- linear algebra --------------------------------------------------------------------------------------------
-    def factor(self, A: sp.spmatrix, what: str):
+    def factor(self, A: sp.spmatrix, what: str, spd: bool = False):
         t0 = time.perf_counter()
         try:
-            # SuperLU, COLAMD, threshold pivoting 0.1: our KKT matrices are ill-conditioned (mass ~1e-7 kg against
-            # h^2 stiffness ~10 N/m per DoF). LDL^T without pivoting (qdldl, SuperLU symmetric mode) loses all
-            # accuracy on them; full partial pivoting (threshold 1) fills in without bound when a stiffness is
-            # missing (minutes). Measured in bench/bench_linalg.py.
-            lu = spla.splu(A.tocsc(), permc_spec="COLAMD", diag_pivot_thresh=0.1)
+            if spd:
+                # symmetric positive definite (constraints eliminated): a symmetric fill-reducing order on
+                # A + A^T, diagonal pivots (measured: 4.6 M factor entries against COLAMD's 7.1 M)
+                lu = spla.splu(A.tocsc(), permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.1,
+                               options={"SymmetricMode": True})
+            else:
+                # SuperLU, COLAMD, threshold pivoting 0.1: our KKT matrices are ill-conditioned (mass ~1e-7 kg
+                # against h^2 stiffness ~10 N/m per DoF). LDL^T without pivoting (qdldl, SuperLU symmetric mode)
+                # loses all accuracy on them; full partial pivoting (threshold 1) fills in without bound when a
+                # stiffness is missing (minutes); a symmetric order fills in 10x (the zero block forces pivots
+                # off the diagonal). Measured in bench/bench_linalg.py.
+                lu = spla.splu(A.tocsc(), permc_spec="COLAMD", diag_pivot_thresh=0.1)
         except RuntimeError as exc:
             raise ModelError(f"{what} is singular (redundant or conflicting constraints?): {exc}") from None
         self.timers["factorization"] += time.perf_counter() - t0
@@ -120,14 +127,19 @@ class KKTFactor:
         t0 = time.perf_counter()
         if getattr(m, "_M3", None) is None:
             m.__dict__["_M3"] = m.mass.kron3()          # constant, derived from the model (not solver state)
-        J = (m._M3 + (h_e * h_e) * H).tocsc()
-        if m.n_constraints:
+        J = (m._M3 + (h_e * h_e) * H).tocsr()
+        self.elim = m.elimination() if m.n_constraints else None
+        self.J = J
+        if self.elim is not None:
+            self.s, A = 1.0, self.elim.reduce(J)
+        elif m.n_constraints:
             self.s = float(np.median(np.abs(J.diagonal())))
             A = sp.bmat([[J, self.s * m.G3.T], [self.s * m.G3, None]], format="csc")
         else:
             self.s, A = 1.0, J
         data.timers["assembly"] += time.perf_counter() - t0
-        self.lu = data.factor(A, "implicit step KKT matrix")
+        spd = self.elim is not None or not m.n_constraints
+        self.lu = data.factor(A, "implicit step matrix" if spd else "implicit step KKT matrix", spd=spd)
         self.h_e = float(h_e)
         self.data = data
         self.n = m.n_points
@@ -135,6 +147,14 @@ class KKTFactor:
 
     def solve(self, r, viol=None):
         """dx (N,3) of [[J, G^T], [G, 0]] [dx; mu] = [-r; viol] (viol: c - G x, (m,3), or None for 0)."""
+        if self.elim is not None:
+            rhs = r.ravel()
+            d0 = None
+            if viol is not None and np.any(viol):
+                d0 = self.elim.particular(viol, self.n).ravel()
+                rhs = rhs + self.J @ d0
+            dx = self.elim.T3 @ self.data.solve(self.lu, -(self.elim.T3t @ rhs))
+            return (dx if d0 is None else dx + d0).reshape(self.n, 3)
         rhs = -r.ravel()
         if self.m:
             v = np.zeros(3 * self.m) if viol is None else self.s * np.asarray(viol).ravel()

@@ -147,8 +147,9 @@ def test_near_inextensible_yarn_keeps_its_length(integrator):
     2 points per segment (reduced integration, `stretching: {gauss: 2}`) is the setting for nearly inextensible yarn."""
     dt, T, L = 0.01, 0.5, 0.05
     m = hanging_yarn(Material(EA=1e4, EI=1e-8), integrator, dt, L=L, stretching={"name": "stretching", "gauss": 2})
+    lowest = [0.0]        # a pendulum: where it ends depends on its phase, how far it swung does not
     try:
-        sim = run(m, dt, T)
+        sim = run(m, dt, T, track=lambda s: lowest.append(float(s.state.q[:, 2].min())))
     except SimulationError as exc:
         # measured: Newton in Cartesian coordinates cannot follow this swing (an inextensible pendulum turning
         # ~10 degrees per step): it must then end in a typed error, quickly, with a finite last good state
@@ -157,7 +158,7 @@ def test_near_inextensible_yarn_keeps_its_length(integrator):
     assert_stable(sim, T, dt)
     length = float(np.sum(np.linalg.norm(m.disc.tangent(sim.state.q), axis=-1) * m.disc.gauss_w))
     assert length == pytest.approx(L, rel=2e-4)
-    assert sim.state.q[:, 2].min() < -0.2 * L               # it did swing
+    assert min(lowest) < -0.2 * L               # it did swing (measured: 30 mm down by t = 0.1 s)
 
 
 # ------------------------------------------------------------------------------------------- tight stitches ---

@@ -36,8 +36,12 @@ def test_free_fall_equals_g(integrator):
     pts[:, 1] = 0.1 * np.sin(pts[:, 0] * 5)
     m = Model([Yarn(pts, 0.4, 1e-3, 0.01)], Material(EA=10.0, EI=1e-3),
               ["gravity", "stretching", "bending"], integrator)
-    acc = m.mass.solve(m.force(pts, np.zeros_like(pts)))
+    weight = Model([Yarn(pts, 0.4, 1e-3, 0.01)], Material(EA=10.0, EI=1e-3), ["gravity"], integrator)
+    acc = weight.mass.solve(weight.force(pts, np.zeros_like(pts)))
     assert np.abs(acc - [0, 0, -G]).max() < 1e-12 * G      # M^-1 (M 1 g) = g to round-off
+    # the elastic forces vanish at rest to round-off (~1e-17 N here), which M^-1 turns into ~1e-11 m/s^2
+    acc = m.mass.solve(m.force(pts, np.zeros_like(pts)))
+    assert np.abs(acc - [0, 0, -G]).max() < 1e-10 * G
     s = m.initial_state()
     for _ in range(20):
         s, info = step(m, s, 2e-4)      # within the explicit limit (~7e-4 s) for symplectic Euler
