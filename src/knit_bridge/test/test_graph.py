@@ -235,7 +235,9 @@ def test_replay_filter_offset_and_synthesized_clock(live_run, tmp_path):
     with BagReader(live_run['bag']) as r:
         start, end = r.start_ns, r.end_ns
         ys = [m for m in r.messages(topics=['/knit/yarn_state'])]
-    offset = (ys[10].log_time - start) / 1e9 - 1e-4
+    # start between two yarn states at least 20 us apart (two can reach the recorder within microseconds)
+    k = next(i for i in range(10, len(ys)) if ys[i].log_time - ys[i - 1].log_time >= 20_000)
+    offset = ((ys[k - 1].log_time + ys[k].log_time) / 2 - start) / 1e9
     player = gu.start('knit_bridge.replay', [str(live_run['bag']), '--topics', '/knit/yarn_state',
                                               '/knit/topology', '--start-offset', f'{offset:.6f}',
                                               '--clock', 'synth', '--wait-for-subscribers', '30'],
@@ -243,8 +245,8 @@ def test_replay_filter_offset_and_synthesized_clock(live_run, tmp_path):
     try:
         gu.poll(lambda: player.poll() is not None, 60, 'player to finish', spin=ros.spin)
         assert player.returncode == 0, (tmp_path / 'play.log').read_text()
-        gu.poll(lambda: len(col.got['/knit/yarn_state']) >= N_FRAMES - 10, 20, 'yarn states', spin=ros.spin)
-        assert [bytes(b) for b in col.got['/knit/yarn_state']] == sent['/knit/yarn_state'][10:]
+        gu.poll(lambda: len(col.got['/knit/yarn_state']) >= len(ys) - k, 20, 'yarn states', spin=ros.spin)
+        assert [bytes(b) for b in col.got['/knit/yarn_state']] == sent['/knit/yarn_state'][k:]
         # the latched topology was before the offset and is still delivered (last earlier message)
         assert [bytes(b) for b in col.got['/knit/topology']] == sent['/knit/topology']
         assert clocks and all(start <= c <= end for c in clocks) and clocks == sorted(clocks)
