@@ -1,7 +1,8 @@
 """knit_sim: Dynamic Material Spline (DMS) mechanics engine -- pure numpy/scipy, no rclpy."""
 from .errors import KnitSimError, MaterialError, ModelError, SimulationError
 from .material import Material, Yarn, WOOL
-from .model import Model, State, IntegratorOptions, INTEGRATORS, Discretization, MassMatrix
+from .discretization import Discretization, MassMatrix
+from .model import Model, State, IntegratorOptions, INTEGRATORS
 from .effects import EFFECTS, StepContext
 from .integrators import step, Simulator, StepInfo, project
 from .interop import binding_specs, yarns_from_rest_state

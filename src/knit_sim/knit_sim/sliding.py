@@ -25,6 +25,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.linalg import splu
 
+from .discretization import yarn_basis
 from .errors import ModelError
 
 RELAX = 0.5          # fraction of the predicted slip taken per step
@@ -59,7 +60,6 @@ class Slider:
         self.yarn, self.friction = yarn, float(friction)
         self.offset = disc.yarn_offsets[yarn]
         self.n_seg = (np.diff(disc.yarn_offsets) - 3)[yarn]
-        from .model import yarn_basis
         self.coeffs = np.stack([yarn_basis(y).coeffs for y in disc.yarns])[yarn]      # (n, 4, 4)
         expect = self.offset[:, None] + segment[:, None] + np.arange(4)
         bad = np.any(idx[:, :4] != expect, axis=1) | ~np.all(np.isclose(w[:, :4], self.weights(u), atol=1e-9), axis=1)
