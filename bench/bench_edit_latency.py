@@ -18,7 +18,7 @@ import knit_topology as kt
 from knit_interfaces.msg import RestState, Topology, YarnState
 from knit_ros.qos import LATCHED, REST_STATE, STREAM, TOPOLOGY, YARN_STATE
 from knit_ros.testing import Probe
-from knit_sim.runner import RestInput, build_model
+from knit_sim.rest_input import RestInput, build_model
 from knit_sim.scene import load_scene, parse_scene
 
 

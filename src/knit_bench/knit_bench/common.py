@@ -93,13 +93,13 @@ def n_gauss(n: Optional[int]):
         yield
         return
     import functools
-    import knit_sim.runner as runner
-    orig = runner.Model
-    runner.Model = functools.partial(orig, n_gauss=int(n))
+    import knit_sim.rest_input as rest_input
+    orig = rest_input.Model
+    rest_input.Model = functools.partial(orig, n_gauss=int(n))
     try:
         yield
     finally:
-        runner.Model = orig
+        rest_input.Model = orig
 
 
 # ------------------------------------------------------------------------------------------------ budgets ---

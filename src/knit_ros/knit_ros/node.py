@@ -43,7 +43,7 @@ class StatusReporter:
 
     def verdict(self, v) -> Status | None:
         """Report a library's verdict (level 'ok' / 'warn' / 'error', code, text, source, generation; duck-typed,
-        e.g. knit_sim.runner.Verdict); None reports nothing."""
+        e.g. knit_sim.live.Verdict); None reports nothing."""
         if v is None:
             return None
         return self.report(_LEVELS[v.level], v.code, v.text, source=v.source, generation=v.generation)

@@ -23,9 +23,10 @@ A scene is YAML with these top-level keys (all SI units; anything else is an err
       source: virtual               #   virtual (knits `pattern` at the pace below) or ayab (a serial device)
       carriage_speed: 0.5           #   m/s; any other key is a parameter of that machine node
 
-Validation here is structural (keys, types, ranges of `run`, effect and integrator names against the registries
-passed in); each module validates its own parameters when the model is built and its errors are re-raised naming
-the scene key.
+This module is the scene schema: keys, types, ranges of `run`, effect names against knit_sim.EFFECTS and the
+integrator section (by knit_sim.model.check_integrator and check_options), all at load time; each effect validates
+its own parameters when the model is built (knit_sim.rest_input.build_model) and its errors are re-raised naming the
+scene key.
 """
 from __future__ import annotations
 
@@ -36,12 +37,17 @@ from importlib import resources
 
 import yaml
 
+from .effects import EFFECTS
+from .errors import ModelError
+from .model import IntegratorOptions, check_integrator, check_options
+
 DEFAULT_SCENE = "hanging_swatch"
 _TOP = {"name", "description", "pattern", "geometry", "material", "effects", "integrator", "run",
         "machine"}
 _RUN = {"duration": 10.0, "output_rate": 30.0, "real_time_factor": 1.0, "reaction_forces": False}
 MAX_SCENE_BYTES = 256 * 1024
 MACHINE_SOURCES = ("virtual", "ayab")  # knit_machine nodes a scene's `machine:` can name
+_INTEGRATOR_KEYS = {"name", "dt"} | set(IntegratorOptions.__dataclass_fields__)
 
 
 class SceneError(ValueError):
@@ -89,7 +95,7 @@ def builtin_path(name: str) -> str:
     return str(resources.files("knit_sim") / "scenes" / f"{name}.yaml")
 
 
-def load_scene(name_or_path: str | None = None, *, effect_names=None, integrator_names=None) -> Scene:
+def load_scene(name_or_path: str | None = None) -> Scene:
     """Load a scene by file path or built-in name (None = the embedded default)."""
     ref = name_or_path or DEFAULT_SCENE
     if os.path.sep in ref or ref.endswith((".yaml", ".yml")) or os.path.exists(ref):
@@ -104,10 +110,10 @@ def load_scene(name_or_path: str | None = None, *, effect_names=None, integrator
         raise SceneError(f"file over {MAX_SCENE_BYTES} bytes", source=path)
     with open(path, "rb") as f:
         raw = f.read()
-    return parse_scene(raw, source=path, effect_names=effect_names, integrator_names=integrator_names)
+    return parse_scene(raw, source=path)
 
 
-def parse_scene(raw: str | bytes, *, source: str = "<text>", effect_names=None, integrator_names=None) -> Scene:
+def parse_scene(raw: str | bytes, *, source: str = "<text>") -> Scene:
     try:
         text = raw.decode("utf-8") if isinstance(raw, bytes) else raw
         doc = yaml.safe_load(text)
@@ -151,18 +157,15 @@ def parse_scene(raw: str | bytes, *, source: str = "<text>", effect_names=None, 
                 raise SceneError(f"parameters of '{name}' must be a mapping", source=source, key=key)
         else:
             raise SceneError(f"expected a name or {{name: {{params}}}}, got {item!r}", source=source, key=key)
-        if effect_names is not None and name not in effect_names:
-            raise SceneError(f"unknown effect '{name}' (known: {', '.join(sorted(effect_names))})",
+        if name not in EFFECTS:
+            raise SceneError(f"unknown effect '{name}' (known: {', '.join(sorted(EFFECTS))})",
                              source=source, key=key)
         if any(e.name == name for e in effects):
             raise SceneError(f"effect '{name}' listed twice", source=source, key=key)
         effects.append(EffectSpec(str(name), dict(params)))
 
     integrator = mapping("integrator")
-    if integrator_names is not None and integrator.get("name") is not None \
-            and integrator["name"] not in integrator_names:
-        raise SceneError(f"unknown integrator '{integrator['name']}' (known: {', '.join(sorted(integrator_names))})",
-                         source=source, key="integrator.name")
+    integrator_settings(integrator, source)
 
     run = {**_RUN, **mapping("run")}
     for k in set(run) - set(_RUN):
@@ -190,6 +193,34 @@ def parse_scene(raw: str | bytes, *, source: str = "<text>", effect_names=None, 
                  duration=float(run["duration"]), output_rate=float(run["output_rate"]),
                  real_time_factor=float(run["real_time_factor"]), description=str(doc.get("description") or ""),
                  reaction_forces=run["reaction_forces"], machine=machine)
+
+
+def integrator_settings(integrator: dict, source: str = "") -> tuple[str, float, IntegratorOptions]:
+    """(name, dt in s, options) of a scene's integrator section; SceneError naming the key. Run at load time and again
+    by build_model (a scene changed with dataclasses.replace is checked too)."""
+    integ = dict(integrator)
+    unknown = set(integ) - _INTEGRATOR_KEYS
+    if unknown:
+        raise SceneError(f"unknown key(s) {sorted(unknown)} (allowed: {sorted(_INTEGRATOR_KEYS)})",
+                         source=source, key="integrator")
+    name = integ.pop("name", "implicit_euler")
+    dt = integ.pop("dt", 1e-2)
+    try:
+        dt = float(dt)
+    except (TypeError, ValueError):
+        pass
+    if not (isinstance(dt, float) and math.isfinite(dt) and dt > 0):
+        raise SceneError(f"dt must be > 0 s, got {dt!r}", source=source, key="integrator.dt")
+    try:
+        check_integrator(name)
+    except ModelError as exc:
+        raise SceneError(str(exc), source=source, key="integrator.name") from None
+    options = IntegratorOptions(**integ)
+    try:
+        check_options(options)
+    except (ModelError, TypeError, ValueError) as exc:
+        raise SceneError(str(exc), source=source, key="integrator") from None
+    return name, dt, options
 
 
 def node_parameters(scene: Scene) -> dict:

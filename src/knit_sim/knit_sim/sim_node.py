@@ -1,6 +1,6 @@
 """DMS sim node: latched rest state -> yarn states, /clock and diagnostics at the scene's output rate.
 
-The logic (live scene swaps, pacing, verdicts) is knit_sim.runner.LiveSim; this node turns messages into calls."""
+The logic (live scene swaps, pacing, verdicts) is knit_sim.live.LiveSim; this node turns messages into calls."""
 from __future__ import annotations
 
 from builtin_interfaces.msg import Time
@@ -17,7 +17,7 @@ from knit_ros.msgconv import arrays, fill
 from knit_ros.node import StatusReporter, run
 from knit_ros.qos import CLOCK, LATCHED, REST_STATE, SIM_DIAGNOSTICS, STREAM, YARN_STATE
 
-from .runner import LiveSim
+from .live import LiveSim
 
 
 class SimNode(Node):

@@ -5,7 +5,9 @@ import pytest
 import knit_geometry as kg
 import knit_topology as kt
 from knit_sim import effects as fx
-from knit_sim.runner import LiveSim, RestInput, SimRunner, build_model
+from knit_sim.live import LiveSim
+from knit_sim.rest_input import RestInput, build_model
+from knit_sim.runner import SimRunner
 from knit_sim.scene import SceneError, builtin_scenes, load_scene, node_parameters, parse_scene
 
 TINY = """
@@ -28,7 +30,7 @@ def fields(text, **geometry):
 def test_builtin_scenes_load_and_name_only_known_effects():
     assert {"hanging_swatch", "rib_stretch", "drape_jersey", "drape_rib1x1", "cable_swatch"} <= set(builtin_scenes())
     for name in builtin_scenes():
-        s = load_scene(name, effect_names=fx.EFFECTS)
+        s = load_scene(name)
         assert s.effects and s.output_rate > 0
         assert node_parameters(s)["sim"]["ros__parameters"]["scene"] == s.source
     assert load_scene(None).name == "hanging_swatch"  # the embedded default
@@ -43,12 +45,16 @@ def test_builtin_scenes_load_and_name_only_known_effects():
     ("run: {speed: 2}\n", "run.speed"),
     ("pattern: {tying: jersey, file: x.knit}\n", "pattern"),
     ("integrator: {name: rk99}\n", "integrator.name"),
+    ("integrator: {dt: 0}\n", "integrator.dt"),
+    ("integrator: {rtol: -1.0}\n", "integrator: integrator option rtol"),
+    ("integrator: {refresh: sometimes}\n", "integrator: unknown refresh policy"),
+    ("integrator: {newton: 3}\n", "integrator: unknown key"),
     ("effects: {gravity: 1}\n", "effects"),
     ("pattern: [\n", "line 2"),
 ])
 def test_scene_errors_name_the_key(text, key):
     with pytest.raises(SceneError) as err:
-        parse_scene(text, source="s.yaml", effect_names=fx.EFFECTS, integrator_names=("implicit_euler",))
+        parse_scene(text, source="s.yaml")
     assert key in str(err.value) and "s.yaml" in str(err.value)
 
 

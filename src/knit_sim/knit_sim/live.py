@@ -1,0 +1,135 @@
+"""Live operation: what the sim node does between its messages, pure -- a SimRunner under live control whose every
+outcome is a Verdict."""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+from .errors import KnitSimError
+from .runner import SimRunner
+from .scene import Scene, SceneError, load_scene
+
+
+@dataclass(frozen=True)
+class Verdict:
+    """A status to report: level 'ok', 'warn' or 'error', a code, a text and where it applies."""
+    level: str
+    code: str
+    text: str
+    source: str = ""
+    generation: int = 0
+
+
+class LiveSim:
+    """A SimRunner under live control: a scene swap rebuilds on the last good rest state (a bad scene is refused
+    and the current one stays), each output period does bounded, paced work, and every outcome is a Verdict."""
+
+    def __init__(self, real_time_factor: float = -1.0):
+        self.rtf_override = float(real_time_factor)   # >= 0 replaces each scene's real_time_factor
+        self.runner = SimRunner(load_scene(None))     # the embedded default until set_scene takes a good one
+        if self.rtf_override >= 0:
+            self.runner.real_time_factor = self.rtf_override
+        self.fields: dict | None = None               # message fields of the last good rest state
+        self._warned = 0.0                            # monotonic time of the last "struggling" warning
+        self._warned_at = 0                           # rejected steps counted at that warning
+
+    @property
+    def scene(self) -> Scene:
+        return self.runner.scene
+
+    @property
+    def period(self) -> float:
+        """Output period (s) of the current scene."""
+        return 1.0 / self.scene.output_rate
+
+    @property
+    def generation(self) -> int:
+        return self.runner.rest.generation if self.runner.rest is not None else 0
+
+    def set_scene(self, ref: str) -> Verdict | None:
+        """Load a scene (file, built-in name, "" = default) and rebuild on the current rest state; None when
+        done, else the refusal (the current scene and state stay)."""
+        try:
+            runner = SimRunner(load_scene(ref or None))
+            if self.fields is not None:
+                runner.load_rest(self.fields)
+        except (SceneError, KnitSimError, ValueError) as exc:
+            return Verdict("error", getattr(exc, "code", "bad_scene"), f"scene {ref!r} refused: {exc}",
+                           source=getattr(exc, "source", ref) or ref)
+        if self.rtf_override >= 0:
+            runner.real_time_factor = self.rtf_override
+        self.runner = runner
+        return None
+
+    def refused(self, what: str, exc: Exception, source: str) -> Verdict:
+        return Verdict("error", getattr(exc, "code", "bad_rest_state"), f"{what} refused: {exc}", source=source,
+                       generation=self.generation)
+
+    def load_rest(self, fields: dict, source: str = "") -> Verdict:
+        """Build the model of a rest state (message fields); on error the previous model and state stay."""
+        t0 = time.perf_counter()
+        generation = int(fields.get("generation", 0))
+        try:
+            carried = self.runner.load_rest(fields)
+        except (KnitSimError, SceneError, ValueError) as exc:
+            return self.refused(f"rest state {generation}", exc, source)
+        self.fields, self._warned_at = fields, 0
+        m = self.runner.model
+        return Verdict("ok", "ok", f"model for rest state {generation}: {m.n_points} control points, "
+                       f"{m.n_constraints} constraint rows, {m.integrator}, built in "
+                       f"{time.perf_counter() - t0:.3f} s; {carried} control point(s) kept their state",
+                       generation=generation)
+
+    def tick(self, now: float | None = None) -> list[Verdict] | None:
+        """About one output period of stepping (paced by the real-time factor, or as fast as possible), bounded
+        by one period of wall time; None when there was nothing to do (no model, paused, failed or done), else
+        the verdicts (possibly none) after which the new state is published."""
+        r, period = self.runner, self.period
+        if not r.ready or r.paused or r.failed or r.done:
+            return None
+        out = []
+        try:
+            if r.real_time_factor > 0:
+                r.advance_paced(r.real_time_factor * period, budget=period)
+            else:
+                r.advance(1e9, budget=period)
+        except KnitSimError as exc:
+            out.append(Verdict("error", "integrator_failed", f"{exc}; last good state kept, paused until reset or "
+                               f"a new rest state", generation=self.generation))
+        now = time.monotonic() if now is None else now
+        if r.sim.rejections > self._warned_at and now - self._warned > 1.0:   # within a second, not every tick
+            self._warned, self._warned_at = now, r.sim.rejections
+            out.append(Verdict("warn", "struggling", f"step rejected ({r.sim.rejections} so far), dt now "
+                               f"{r.sim.h:.3g} s: {r.sim.last_rejection}", generation=self.generation))
+        if r.done:
+            out.append(Verdict("ok", "ok", f"scene duration {self.scene.duration:g} s reached",
+                               generation=self.generation))
+        return out
+
+    def reset(self) -> tuple[bool, str]:
+        self.runner.reset()
+        return (True, "reset to the rest state") if self.runner.ready else (False, "no model yet")
+
+    def pause(self, paused: bool) -> tuple[bool, str]:
+        self.runner.paused = bool(paused)
+        return True, "paused" if paused else "running"
+
+    def step(self, n: int) -> tuple[bool, str]:
+        if not self.runner.ready:
+            return False, "no model yet"
+        try:
+            self.runner.step_n(n)
+        except KnitSimError as exc:
+            return False, str(exc)
+        return True, f"{n} step(s)"
+
+    def set_pacing(self, real_time_factor: float) -> tuple[bool, str]:
+        if not real_time_factor >= 0:  # also refuses NaN
+            return False, f"real_time_factor must be >= 0, got {real_time_factor}"
+        self.runner.real_time_factor = float(real_time_factor)
+        return True, f"real_time_factor {real_time_factor:g}"
+
+    def describe(self) -> str:
+        s = self.scene
+        return (f"scene {s.name}: effects {[e.name for e in s.effects]}, output {s.output_rate:g} Hz, "
+                + ("waiting for a rest state" if self.fields is None else f"rest state {self.generation}"))
