@@ -1,10 +1,11 @@
 """The graph split over two network hosts on this machine (network namespaces joined by a veth link).
 
-Host A is the machine side (`knit up --only pattern`), host B the twin workstation
-(`knit up --only rest_state,sim,recorder`). With the default discovery range (LOCALHOST) not one DDS packet
-crosses the link; with ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET, through firewalls open only on the documented DDS ports, topology flows
-A -> B and yarn states B -> A, a cut link is reported on /knit/status naming the lost node, and the graph carries on
-when the link is back.
+Host A is the machine side (`knit up --only pattern,virtual_machine`: the pattern node and a virtual knitting
+machine knitting the same pattern), host B the twin workstation (`knit up --only rest_state,sim,recorder`). With
+the default discovery range (LOCALHOST) not one DDS packet crosses the link; with ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET
+or ROS_STATIC_PEERS, through firewalls open only on the documented DDS ports, topology and machine messages flow
+A -> B (and into B's bag), yarn states B -> A, a cut link is reported on /knit/status naming the lost node, and the
+graph carries on when the link is back.
 
 Needs root to create namespaces (CI runs as root); skipped elsewhere, with the reason.
 """
@@ -23,9 +24,10 @@ from knit_ros import netlab
 from knit_ros.qos import REST_STATE, STATUS, TOPOLOGY, YARN_STATE
 
 # Machine side: node name -> topics it publishes that host B must receive.
-# The virtual machine twin joins with one line here, e.g. "machine": ["/knit/machine_state"].
+MACHINE_STATE, ROW_DONE = "/knit/machine/state", "/knit/machine/row_done"
 HOST_A = {
     "pattern": [TOPOLOGY],
+    "virtual_machine": [MACHINE_STATE, ROW_DONE],
 }
 HOST_B = "rest_state,sim,recorder"
 
@@ -191,8 +193,9 @@ def test_graph_across_two_hosts_survives_a_cut_link(lab, scene, child_env, disco
         # Twin -> machine side: yarn states simulated on B from A's pattern.
         first = probe_a.wait(lambda: probe_a.messages(YARN_STATE), "yarn states from host B on host A", 60)[0]
         generation = first["rest_generation"]
-        b.wait(lambda: any("[recorder]" in ln and f"recording {TOPOLOGY}" in ln for ln in b.lines),
-               "the recorder on host B to record host A's topology")
+        for topic in (TOPOLOGY, ROW_DONE):
+            b.wait(lambda: any("[recorder]" in ln and f"recording {topic}" in ln for ln in b.lines),
+                   f"the recorder on host B to record host A's {topic}")
 
         # A watch counts a publisher alive only once it has heard its first liveliness assertion (under load that
         # can come after the data): cut the link only once the rest_state node's watch is armed.
@@ -212,6 +215,8 @@ def test_graph_across_two_hosts_survives_a_cut_link(lab, scene, child_env, disco
         assert not [m for m in probe_a.messages(YARN_STATE, t_down + 0.5) if m["t"] < t_up], \
             "yarn states crossed a cut link"
         sim_time_before = max(m["sim_time"] for m in probe_a.messages(YARN_STATE) if m["t"] < t_down)
+        assert not [m for m in probe_b.messages(MACHINE_STATE, t_down + 0.5) if m["t"] < t_up], \
+            "machine states crossed a cut link"
 
         # The link is back: the pattern node is alive again, and new data flows both ways.
         probe_b.wait(lambda: [m for m in probe_b.messages(STATUS, t_up)
@@ -219,6 +224,7 @@ def test_graph_across_two_hosts_survives_a_cut_link(lab, scene, child_env, disco
                      "a publisher_back status from rest_state")
         probe_a.wait(lambda: [m for m in probe_a.messages(YARN_STATE, t_up) if m["sim_time"] > sim_time_before],
                      "new yarn states on host A after the link is back")
+        probe_b.wait(lambda: probe_b.messages(MACHINE_STATE, t_up), "machine states on host B after the link is back")
         _, pattern, _ = scene
         tmp = pattern.with_suffix(".tmp")
         tmp.write_text("ggggg\n" * 5)

@@ -53,9 +53,21 @@ MACHINE_NODES = {
 }
 
 
+MACHINE_TWIN = GraphNode('machine_twin', module='knit_machine.machine_twin_node')
+
+
 def machine_graph(source: str = 'virtual') -> List[GraphNode]:
-    twin = GraphNode('machine_twin', module='knit_machine.machine_twin_node')
-    return [MACHINE_NODES[source], twin] + [n for n in DEFAULT_GRAPH if n.name != 'pattern']
+    return [MACHINE_NODES[source], MACHINE_TWIN] + [n for n in DEFAULT_GRAPH if n.name != 'pattern']
+
+
+def selectable(nodes: Sequence[GraphNode]) -> List[GraphNode]:
+    """What --only may name: the scene's graph, then every other node the product has (the deployment helpers,
+    and the machine nodes under any scene, e.g. a virtual machine beside the pattern node on a machine-side host)."""
+    out = list(nodes)
+    for n in OPTIONAL_NODES + list(MACHINE_NODES.values()) + [MACHINE_TWIN] + DEFAULT_GRAPH:
+        if n.name not in {m.name for m in out}:
+            out.append(n)
+    return out
 
 
 class GraphError(ValueError):

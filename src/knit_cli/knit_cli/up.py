@@ -16,8 +16,9 @@ others and exits with status 1. Children never outlive knit up, even if it is SI
 
 Default graph: pattern, rest_state, sim, rerun, recorder. A scene with a `machine:` section
 (follow_machine) runs virtual_machine (or ayab), machine_twin, rest_state, sim, rerun, recorder
-instead. Started only when named in --only: thin (float32, decimated /knit/yarn_state_thin for
-viewers on slow links). A node whose module is not installed stops knit up before anything starts;
+instead. Started only when named in --only, under any scene: thin (float32, decimated
+/knit/yarn_state_thin for viewers on slow links) and the machine nodes (virtual_machine, ayab,
+machine_twin; a virtual machine beside the pattern node knits the scene's pattern). A node whose module is not installed stops knit up before anything starts;
 use --only to run the rest.
 """
 
@@ -50,7 +51,7 @@ viewer ports:
 environment:
   ROS_AUTOMATIC_DISCOVERY_RANGE defaults to LOCALHOST (set it to SUBNET to talk to other hosts,
   or set ROS_STATIC_PEERS to their addresses); ROS_DOMAIN_ID is passed through unchanged.
-  Split over hosts: e.g. `knit up --only pattern` on the machine side and
+  Split over hosts: e.g. `knit up --only pattern,virtual_machine` on the machine side and
   `knit up --only rest_state,sim,recorder` on the workstation (README "Across hosts").
 
 exit status: 0 after a requested shutdown or --duration; 1 if a node died or could not start;
@@ -80,7 +81,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         nodes = graph.load_graph_file(args.graph) if args.graph else _product_graph(args.scene)
         if not args.graph and args.only is not None:
-            nodes += graph.OPTIONAL_NODES
+            nodes = graph.selectable(nodes)
         nodes = graph.select(nodes, None if args.only is None else args.only.split(','))
         params_files = [os.path.abspath(f) for f in args.params_file]
         for f in params_files:

@@ -38,6 +38,14 @@ def test_select_keeps_graph_order_and_rejects_unknown_names():
         graph.select(graph.DEFAULT_GRAPH, ['pattern', 'simulator'])
 
 
+def test_only_may_name_machine_nodes_under_any_scene():
+    names = [n.name for n in graph.select(graph.selectable(graph.DEFAULT_GRAPH), ['virtual_machine', 'pattern'])]
+    assert names == ['pattern', 'virtual_machine']
+    machine = [n.name for n in graph.selectable(graph.machine_graph('virtual'))]
+    assert machine[:6] == ['virtual_machine', 'machine_twin', 'rest_state', 'sim', 'rerun', 'recorder']
+    assert sorted(machine) == sorted(set(machine)) and {'pattern', 'thin', 'ayab'} <= set(machine)
+
+
 def test_params_file_check(tmp_path):
     graph.check_params_file(write(tmp_path, 'ok.yaml', 'pattern:\n  ros__parameters:\n    pattern_file: my.knit\n'
                                                       '/**:\n  ros__parameters:\n    use_sim_time: false\n'))

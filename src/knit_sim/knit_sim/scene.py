@@ -207,5 +207,7 @@ def node_parameters(scene: Scene) -> dict:
         node = "ayab" if scene.machine.get("source") == "ayab" else "virtual_machine"
         out[node] = {"ros__parameters": {**pattern, **params}}
         out["machine_twin"] = {"ros__parameters": {"gap_timeout": 2.0}}
+    else:  # a virtual machine started beside the pattern node (`knit up --only pattern,virtual_machine`) knits it
+        out["virtual_machine"] = {"ros__parameters": dict(pattern)}
     # --
     return out

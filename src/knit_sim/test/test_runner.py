@@ -30,7 +30,11 @@ def test_builtin_scenes_load_and_name_only_known_effects():
     for name in builtin_scenes():
         s = load_scene(name, effect_names=fx.EFFECTS)
         assert s.effects and s.output_rate > 0
-        assert node_parameters(s)["sim"]["ros__parameters"]["scene"] == s.source
+        params = node_parameters(s)
+        assert params["sim"]["ros__parameters"]["scene"] == s.source
+        # the machine node knits the scene's pattern, whether the scene follows a machine or the pattern node
+        machine = params.get("ayab", params.get("virtual_machine"))["ros__parameters"]
+        assert {k: machine[k] for k in params["pattern"]["ros__parameters"]} == params["pattern"]["ros__parameters"]
     assert load_scene(None).name == "hanging_swatch"  # the embedded default
 
 
