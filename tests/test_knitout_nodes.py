@@ -1,8 +1,11 @@
 """Real knitout programs through the nodes: import warnings reach /knit/status as WARN with line and column; the
 machine and the budgets are ROS parameters whose errors name them; the rest state refuses an oversized topology."""
+import yaml
+
 from knit_interfaces.msg import RestState, Status, Topology
 from knit_ros.qos import LATCHED, REST_STATE, STATUS, TOPOLOGY
 from knit_ros.testing import Probe, start_node, stop_node
+from knit_sim.scene import load_scene, node_parameters
 
 PROGRAM = (";!knitout-2\n;;Machine: SWG091N2\n;;Carriers: 1 2 3\n"
            "inhook 1\nknit + f0 1\nknit + f1 1\nreleasehook 1\n"
@@ -29,9 +32,12 @@ def test_pattern_node_publishes_warnings_and_takes_the_machine_parameter(tmp_pat
     finally:
         probe.close()
         stop_node(node)
-    # the same program on the legacy profile: racking 6 is beyond it, an error naming the line
-    node = start_node("knit_topology.pattern_node", "-p", f"pattern_file:={path}", "-p", "machine:=legacy",
-                      env=child_env())
+    # the same program on the legacy profile, chosen in a scene: racking 6 is beyond it, an error naming the line
+    scene = tmp_path / "scene.yaml"
+    scene.write_text("pattern: {file: p.k, machine: legacy}\n")
+    params = tmp_path / "params.yaml"
+    params.write_text(yaml.safe_dump(node_parameters(load_scene(str(scene)))))
+    node = start_node("knit_topology.pattern_node", "--params-file", str(params), env=child_env())
     probe = Probe()
     try:
         probe.subscribe(Status, STATUS, LATCHED)

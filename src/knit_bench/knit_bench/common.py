@@ -237,7 +237,9 @@ def jersey_fields(n: int, geometry: dict, rows: Optional[int] = None) -> dict:
 
 def scene_fields(scene) -> dict:
     import knit_topology as kt
-    topo = kt.load_file(scene.pattern["file"]) if "file" in scene.pattern else kt.load_named(scene.pattern["tying"])
+    profile = {"machine": scene.pattern["machine"]} if "machine" in scene.pattern else {}
+    topo = (kt.load_file(scene.pattern["file"], **profile) if "file" in scene.pattern
+            else kt.load_named(scene.pattern["tying"], **profile))
     return rest_fields(topo, scene.geometry)
 
 

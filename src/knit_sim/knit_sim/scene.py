@@ -7,6 +7,8 @@ A scene is YAML with these top-level keys (all SI units; anything else is an err
     pattern:                        # exactly one of:
       tying: jersey20               #   a named tying shipped with knit_topology
       file: my_pattern.knit         #   a pattern file (alphabet .knit or knitout .k), relative to the scene file
+      machine: kniterate            # optional machine profile (knit_topology.profiles: name, alias or a YAML path
+                                    #   relative to the scene file); default: the program's header, else legacy
     geometry: {...}                 # knit_geometry.GeometryParams fields (e.g. yarn_radius: 2.5e-4  # m)
     material: {...}                 # knit_sim material fields (e.g. youngs_modulus: 1.0e7  # Pa)
     effects:                        # ONLY these are built; a name alone or a name with parameters
@@ -130,11 +132,19 @@ def parse_scene(raw: str | bytes, *, source: str = "<text>", effect_names=None, 
         return dict(v)
 
     pattern = mapping("pattern") or {"tying": "jersey20"}
+    profile = pattern.pop("machine", None)
     if set(pattern) - {"tying", "file"} or len(pattern) != 1:
-        raise SceneError("give exactly one of 'tying' or 'file'", source=source, key="pattern")
+        raise SceneError("give exactly one of 'tying' or 'file' (and optionally 'machine')", source=source,
+                         key="pattern")
+    base = os.path.dirname(source) if os.path.isfile(source) else os.getcwd()
     if "file" in pattern:
-        base = os.path.dirname(source) if os.path.isfile(source) else os.getcwd()
         pattern["file"] = os.path.normpath(os.path.join(base, str(pattern["file"])))
+    if profile is not None:
+        if not isinstance(profile, str) or not profile.strip():
+            raise SceneError(f"must be a machine profile name or YAML path, got {profile!r}", source=source,
+                             key="pattern.machine")
+        is_path = profile.endswith((".yaml", ".yml"))
+        pattern["machine"] = os.path.normpath(os.path.join(base, profile)) if is_path else profile
 
     effects = []
     raw_effects = doc.get("effects") or []
@@ -196,8 +206,9 @@ def node_parameters(scene: Scene) -> dict:
     """ROS 2 parameter-file content that makes the graph's nodes run this scene."""
     pattern = {"pattern_file": scene.pattern["file"]} if "file" in scene.pattern else \
         {"tying": scene.pattern["tying"], "pattern_file": ""}
+    profile = {"machine": scene.pattern["machine"]} if "machine" in scene.pattern else {}
     out = {
-        "pattern": {"ros__parameters": pattern},
+        "pattern": {"ros__parameters": {**pattern, **profile}},
         "rest_state": {"ros__parameters": dict(scene.geometry)},
         "sim": {"ros__parameters": {"scene": scene.source}},
     }

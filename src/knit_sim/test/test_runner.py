@@ -38,9 +38,21 @@ def test_builtin_scenes_load_and_name_only_known_effects():
     assert load_scene(None).name == "hanging_swatch"  # the embedded default
 
 
+def test_scene_chooses_the_machine_profile(tmp_path):
+    (tmp_path / "scene.yaml").write_text("pattern: {file: p.k, machine: kniterate}\n")
+    params = node_parameters(load_scene(str(tmp_path / "scene.yaml")))["pattern"]["ros__parameters"]
+    assert params == {"pattern_file": str(tmp_path / "p.k"), "machine": "kniterate"}
+    (tmp_path / "scene.yaml").write_text("pattern: {tying: rib2x2, machine: profiles/mine.yaml}\n")
+    params = node_parameters(load_scene(str(tmp_path / "scene.yaml")))["pattern"]["ros__parameters"]
+    assert params["machine"] == str(tmp_path / "profiles" / "mine.yaml") and params["tying"] == "rib2x2"
+    assert "machine" not in node_parameters(load_scene("hanging_swatch"))["pattern"]["ros__parameters"]
+
+
 @pytest.mark.parametrize("text, key", [
     ("pattern: {tying: jersey}\ncolour: red\n", "colour"),
     ("effects: [gravity, warp_drive]\n", "effects[1]"),
+    ("pattern: {tying: jersey20, machine: 5}\n", "pattern.machine"),
+    ("pattern: {machine: kniterate}\n", "pattern"),
     ("effects: [gravity, gravity]\n", "effects[1]"),
     ("run: {output_rate: 0}\n", "run.output_rate"),
     ("run: {duration: .nan}\n", "run.duration"),

@@ -41,8 +41,8 @@ class PatternNode(Node):
             self.create_timer(float(self.get_parameter("poll_period").value), self._poll)
             self._poll()
         else:
-            name = self.get_parameter("tying").value
-            self.worker.submit(lambda: (load_named(name), named_text(name)),  # the text, for replays
+            name, opts = self.get_parameter("tying").value, node_options.read(self)
+            self.worker.submit(lambda: (load_named(name, **opts), named_text(name)),  # the text, for replays
                                lambda res, exc: self._named_done(name, res, exc))
 
     # -- callbacks: submit and return ---------------------------------------------------------------------------
