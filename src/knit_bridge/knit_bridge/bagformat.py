@@ -127,6 +127,36 @@ def select_topic(name: str, topics: list[str], regex: str) -> bool:
     return name in topics or (bool(regex) and re.search(regex, name) is not None)
 
 
+@dataclass(frozen=True)
+class TopicPlan:
+    """How a recorder records one discovered topic."""
+    type_name: str
+    offers: list        # v9 QoS dicts the publishers offer (the bag's offered_qos_profiles)
+    type_hash: str
+    request: dict       # the profile it subscribes with (request_profile)
+
+
+def plan_topic(name: str, types: list[str], endpoint_infos, topics: list[str], regex: str, depth: int,
+               message_class, normalize_type, type_hash):
+    """A recorder's decision on a discovered topic: None (not selected, or no publisher yet, so its QoS is
+    unknown: look again later), a str (never record it: why) or a TopicPlan. The type helpers are passed in
+    (knit_bridge.msgtypes / msgdefs) so that this stays free of the message packages."""
+    if not select_topic(name, topics, regex):
+        return None
+    if len(types) != 1:
+        return f'has {len(types)} types {types}'
+    if not endpoint_infos:
+        return None
+    type_name = normalize_type(types[0])
+    try:
+        message_class(type_name)
+        offers = offered_qos(endpoint_infos)
+        th = type_hash(type_name) or str(getattr(endpoint_infos[0], 'topic_type_hash', ''))
+    except (ImportError, FileNotFoundError, ValueError) as e:
+        return str(e)
+    return TopicPlan(type_name, offers, th, request_profile(offers, depth))
+
+
 def adapt_offer(offers: list[dict]) -> dict:
     """Player rule: re-offer the recorded QoS (first profile), with a usable depth.
 

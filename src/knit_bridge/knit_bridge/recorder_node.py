@@ -62,31 +62,18 @@ class RecorderNode(Node):
         for name, types in self.get_topic_names_and_types():
             if name in self.subs or name in self._skipped:
                 continue
-            if not bagformat.select_topic(name, self.topics, self.regex):
-                continue
-            if len(types) != 1:
-                self._skip(name, f'has {len(types)} types {types}')
-                continue
-            pubs = self.get_publishers_info_by_topic(name)
-            if not pubs:
-                continue  # subscribe once a publisher exists, so its QoS is known
-            type_name = msgdefs.normalize_type(types[0])
-            try:
-                cls = message_class(type_name)
-                offers = bagformat.offered_qos(pubs)
-                th = msgdefs.type_hash(type_name) or str(getattr(pubs[0], 'topic_type_hash', ''))
-                self.writer.add_topic(name, type_name, offers, type_hash=th)
-            except (ImportError, FileNotFoundError, ValueError) as e:
-                self._skip(name, str(e))
-                continue
-            req = bagformat.request_profile(offers, self.depth)
-            self.subs[name] = self.create_subscription(
-                cls, name, lambda data, info, t=name: self.on_message(t, data, info), profile(req), raw=True)
-            self.get_logger().info(f'recording {name} [{type_name}] {req}')
-
-    def _skip(self, name, why):
-        self._skipped.add(name)
-        self.get_logger().warning(f'not recording {name}: {why}')
+            plan = bagformat.plan_topic(name, types, self.get_publishers_info_by_topic(name), self.topics,
+                                        self.regex, self.depth, message_class, msgdefs.normalize_type,
+                                        msgdefs.type_hash)
+            if isinstance(plan, str):
+                self._skipped.add(name)
+                self.get_logger().warning(f'not recording {name}: {plan}')
+            elif plan is not None:
+                self.writer.add_topic(name, plan.type_name, plan.offers, type_hash=plan.type_hash)
+                self.subs[name] = self.create_subscription(
+                    message_class(plan.type_name), name, lambda data, info, t=name: self.on_message(t, data, info),
+                    profile(plan.request), raw=True)
+                self.get_logger().info(f'recording {name} [{plan.type_name}] {plan.request}')
 
     def on_message(self, topic, data, info):
         recv = int(info.get('received_timestamp', 0)) if isinstance(info, dict) else 0

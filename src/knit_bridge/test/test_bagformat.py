@@ -65,6 +65,28 @@ def test_adapt_request_and_offer_follow_rosbag2_rules():
     assert bagformat.adapt_offer([bagformat.qos_dict(depth=0)])['depth'] == 10
 
 
+def test_plan_topic_waits_for_a_publisher_skips_what_it_cannot_record_and_asks_rosbag2s_qos():
+    from types import SimpleNamespace as NS
+
+    from knit_bridge.msgtypes import message_class
+    from rclpy.duration import Duration
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+    def plan(name, types, pubs, topics=(), regex=''):
+        return bagformat.plan_topic(name, types, pubs, list(topics), regex, 7, message_class,
+                                    msgdefs.normalize_type, msgdefs.type_hash)
+    qos = QoSProfile(depth=3, reliability=ReliabilityPolicy.BEST_EFFORT)
+    qos.liveliness_lease_duration = Duration(seconds=1)
+    pub = NS(qos_profile=qos, topic_type_hash='')
+    assert plan('/other', ['std_msgs/msg/String'], [pub]) is None            # not selected
+    assert plan('/knit/status', ['knit_interfaces/msg/Status'], []) is None  # no publisher yet: QoS unknown
+    assert 'has 2 types' in plan('/knit/x', ['std_msgs/msg/String', 'std_msgs/msg/Bool'], [pub])
+    assert 'not importable' in plan('/knit/x', ['no_such_pkg/msg/Thing'], [pub])
+    p = plan('/mine', ['std_msgs/String'], [pub], topics=['/mine'])
+    assert p.type_name == 'std_msgs/msg/String' and p.offers[0]['reliability'] == 'best_effort'
+    assert p.request == {'history': 'keep_last', 'depth': 7, 'reliability': 'best_effort', 'durability': 'volatile'}
+
+
 def _write_bag(path: Path, n_frames=5):
     msgs = [('/knit/topology', synth.topology()), ('/knit/rest_state', synth.rest_state(3, [20, 40, 30]))]
     msgs += [('/knit/yarn_state', synth.yarn_state(3, [20, 40, 30], 0.1 * i)) for i in range(n_frames)]

@@ -47,6 +47,14 @@ JOB_DEFAULTS = {
 }
 
 
+# The virtual machine node's parameters: the job's settings plus the node's own.
+NODE_PARAMETERS = {"pattern_file": "",   # .knit (alphabet) or .k (knitout); empty: the named tying
+                   "tying": "jersey20", **JOB_DEFAULTS,
+                   "rate": 50.0, "state_rate": 20.0,  # Hz of the machine clock tick and of MachineState samples
+                   "min_subscribers": 1,   # machine events are not latched: wait for this many subscribers on
+                   "start_timeout": 10.0}  # every event topic (twin, recorder, rerun), at most this long (s)
+
+
 def build_job(program: Program, **settings) -> tuple["VirtualMachine", str, str]:
     """A virtual machine for a program with JOB_DEFAULTS-named settings; returns it, a one-line summary and a
     warning ('' when none). Raises ValueError (bad pace or fault spec)."""
@@ -123,6 +131,11 @@ class VirtualMachine:
         self.state = KNITTING
         self.fault_message = ""
         return "resumed"
+
+    def control(self, action: str) -> tuple[bool, str]:
+        """'pause' or 'resume' as a service asks it: (done, what happened)."""
+        message = self.pause() if action == "pause" else self.resume()
+        return (self.state == PAUSED if action == "pause" else message == "resumed"), message
 
     def set_next_row(self, pattern_row: int) -> str:
         """Knit this pattern row next (alphabet jobs); '' on success, else why not."""

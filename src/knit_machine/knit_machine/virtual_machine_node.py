@@ -18,22 +18,17 @@ from knit_interfaces.srv import LoadPattern, SetNextRow
 from knit_ros.node import StatusReporter, run
 
 from . import program as prog_mod
-from .events import DONE, PAUSED, JobClock
+from .events import DONE, JobClock
 from .nodeutil import EventPublisher
-from .virtual import JOB_DEFAULTS, VirtualMachine, build_job
+from .virtual import JOB_DEFAULTS, NODE_PARAMETERS, VirtualMachine, build_job
 
 JOB_DELAY = 0.5  # s from a job's MachineInfo to its first event, so a twin resets before that event arrives
-PARAMETERS = {"pattern_file": "",   # .knit (alphabet) or .k (knitout); empty: the named tying
-              "tying": "jersey20", **JOB_DEFAULTS,
-              "rate": 50.0, "state_rate": 20.0,  # Hz of the machine clock tick and of MachineState samples
-              "min_subscribers": 1,   # machine events are not latched: wait for this many subscribers on every
-              "start_timeout": 10.0}  # event topic (twin, recorder, rerun), at most this long (s), then knit
 
 
 class VirtualMachineNode(Node):
     def __init__(self):
         super().__init__("virtual_machine")
-        g = {n: self.declare_parameter(n, v).value for n, v in PARAMETERS.items()}
+        g = {n: self.declare_parameter(n, v).value for n, v in NODE_PARAMETERS.items()}
         self.status = StatusReporter(self)
         self.out = EventPublisher(self, self.status)
         self.vm: VirtualMachine | None = None
@@ -85,8 +80,7 @@ class VirtualMachineNode(Node):
         if self.vm is None:
             resp.success, resp.message = False, "no job"
             return resp
-        resp.message = getattr(self.vm, action)()
-        resp.success = self.vm.state == PAUSED if action == "pause" else resp.message == "resumed"
+        resp.success, resp.message = self.vm.control(action)
         if action == "resume":
             self._job_clock.resume(time.monotonic())
         self._state()

@@ -71,6 +71,15 @@ def test_pause_freezes_the_machine_and_resume_continues():
     assert sum(e.kind == "row_done" for e in first + rest) == 3 and vm.state == DONE
 
 
+def test_control_answers_pause_and_resume_as_the_services_reply():
+    vm = VirtualMachine(P.from_alphabet("g*10\n" * 3), Pace(1.0, 0.1))
+    vm.advance(0.05)
+    assert vm.control("resume") == (False, "not paused")
+    assert vm.control("pause") == (True, "paused")
+    assert vm.control("pause") == (True, f"not knitting (state {PAUSED})")   # still paused: the request holds
+    assert vm.control("resume") == (True, "resumed") and vm.state == KNITTING
+
+
 def test_set_next_row_repeats_a_pattern_row():
     program = P.from_alphabet("g*6\nv*6\ng*6\n")
     vm = VirtualMachine(program, Pace(1.0, 0.1))
