@@ -59,6 +59,13 @@ JOB_DEFAULTS = {
     "cam": "",            # knit / tuck / slip; "" = what the pattern needs
     "gauge": 4.5,         # needles per inch (KH9xx standard gauge: 4.5 mm pitch)
 }
+# The AYAB node's parameters: the job's settings plus the node's own.
+NODE_PARAMETERS = {"port": "/dev/ttyACM0",  # serial device of the AYAB Arduino
+                   "pattern_file": "",      # alphabet .knit with front stitches (g), tucks (v) or misses (-)
+                   "tying": "jersey", **JOB_DEFAULTS,
+                   "poll_rate": 200.0, "state_rate": 20.0,  # Hz of serial polling and of MachineState samples
+                   "min_subscribers": 1,    # machine events are not latched: open the device once this many
+                   "start_timeout": 10.0}   # listen on every event topic (twin, recorder, rerun), or after this (s)
 
 
 def build_host(program: Program, **settings) -> tuple["AyabHost", str]:

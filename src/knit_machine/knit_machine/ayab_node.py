@@ -19,23 +19,16 @@ from knit_interfaces.srv import SetNextRow
 from knit_ros.node import StatusReporter, run
 
 from . import program as prog_mod
-from .ayab_host import JOB_DEFAULTS, build_host
+from .ayab_host import JOB_DEFAULTS, NODE_PARAMETERS, build_host
 from .ayab_link import AyabLink
 from .events import DONE, JobClock
 from .nodeutil import EventPublisher
-
-PARAMETERS = {"port": "/dev/ttyACM0",  # serial device of the AYAB Arduino
-              "pattern_file": "",      # alphabet .knit with front stitches (g), tucks (v) or misses (-)
-              "tying": "jersey", **JOB_DEFAULTS,
-              "poll_rate": 200.0, "state_rate": 20.0,  # Hz of serial polling and of MachineState samples
-              "min_subscribers": 1,    # machine events are not latched: open the device once this many listen on
-              "start_timeout": 10.0}   # every event topic (twin, recorder, rerun), or after this long (s)
 
 
 class AyabNode(Node):
     def __init__(self):
         super().__init__("ayab")
-        g = {n: self.declare_parameter(n, v).value for n, v in PARAMETERS.items()}
+        g = {n: self.declare_parameter(n, v).value for n, v in NODE_PARAMETERS.items()}
         self.status = StatusReporter(self)
         self.out = EventPublisher(self, self.status)
         self.link, self._done = None, False
