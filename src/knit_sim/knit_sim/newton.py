@@ -28,7 +28,7 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from .errors import ModelError
+from .errors import ModelError, SimulationError
 
 
 class SolverData:
@@ -74,6 +74,11 @@ class SolverData:
                 lu = spla.splu(A.tocsc(), permc_spec="COLAMD", diag_pivot_thresh=0.1)
         except RuntimeError as exc:
             raise ModelError(f"{what} is singular (redundant or conflicting constraints?): {exc}") from None
+        except (SystemError, MemoryError) as exc:
+            # Past what SuperLU (32-bit indices) or this machine's memory can factor: measured on a 100x100 jersey
+            # (240,900 DoFs), "gstrf was called with invalid arguments" after 150 s. A typed error ends the run.
+            raise SimulationError(f"{what} ({A.shape[0]:,} rows, {A.nnz:,} entries) is too large to factor here "
+                                  f"({type(exc).__name__}: {exc}); simulate a smaller fabric") from None
         self.timers["factorization"] += time.perf_counter() - t0
         self.counters["factorizations"] += 1
         return lu
