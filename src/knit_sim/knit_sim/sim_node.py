@@ -3,7 +3,6 @@
 The logic (live scene swaps, pacing, verdicts) is knit_sim.live.LiveSim; this node turns messages into calls."""
 from __future__ import annotations
 
-from builtin_interfaces.msg import Time
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
@@ -13,10 +12,11 @@ from std_srvs.srv import SetBool, Trigger
 from knit_interfaces.msg import RestState, SimDiagnostics, YarnState
 from knit_interfaces.srv import SetPacing, StepN
 from knit_ros import limits
-from knit_ros.msgconv import arrays, fill
+from knit_ros.msgconv import arrays
 from knit_ros.node import StatusReporter, run
 from knit_ros.qos import CLOCK, LATCHED, REST_STATE, SIM_DIAGNOSTICS, STREAM, YARN_STATE
 
+from . import messages
 from .live import LiveSim
 
 
@@ -73,19 +73,12 @@ class SimNode(Node):
                 self.status.verdict(v)
 
     def _publish(self):
-        r = self.live.runner
-        s = r.sim.state
         try:  # a non-finite value never reaches the wire
-            msg = fill(YarnState(), {"sim_time": s.t, "rest_generation": r.rest.generation, "yarns": r.yarn_fields()})
+            state, clock, diag = messages.outputs(self.live.runner)
         except ValueError as exc:
-            return self.status.error("non_finite_state", str(exc), generation=r.rest.generation)
-        sec = int(s.t)
-        msg.header.stamp = stamp = Time(sec=sec, nanosec=int(round((s.t - sec) * 1e9)) % 1_000_000_000)
-        msg.header.frame_id = "fabric"
-        self.pub_state.publish(msg)
-        self.pub_clock.publish(Clock(clock=stamp))
-        diag = fill(SimDiagnostics(), r.diagnostics())
-        diag.header.stamp = stamp
+            return self.status.error("non_finite_state", str(exc), generation=self.live.generation)
+        self.pub_state.publish(state)
+        self.pub_clock.publish(clock)
         self.pub_diag.publish(diag)
 
     def _answer(self, resp, success, message, publish=True):

@@ -11,8 +11,14 @@ PARAMETERS = {"machine": "", "empty_transfer": "warn", **DEFAULT_LIMITS}
 MAX_WARNINGS = 20   # warnings listed in one report (each already counts its repeats)
 
 
+# the node's own parameters besides: its source and how often the file is polled
+NODE_PARAMETERS = {"pattern_file": "",    # watched; a save republishes
+                   "tying": "jersey20",   # named tying used when no file is given
+                   "poll_period": 0.02}   # s; file changes are seen within this period
+
+
 def declare(node) -> None:
-    for name, default in PARAMETERS.items():
+    for name, default in {**NODE_PARAMETERS, **PARAMETERS}.items():
         if not node.has_parameter(name):
             node.declare_parameter(name, default)
 

@@ -23,10 +23,7 @@ from .live import FileWatch, PatternSource, reply
 class PatternNode(Node):
     def __init__(self, **kwargs):  # kwargs: rclpy Node options (context=... in tests)
         super().__init__("pattern", **kwargs)
-        self.declare_parameter("pattern_file", "")
-        self.declare_parameter("tying", "jersey20")   # named tying used when no file is given
-        self.declare_parameter("poll_period", 0.02)   # s; file changes are seen within this period
-        node_options.declare(self)   # machine, empty_transfer and the parse budgets (README "Limits")
+        node_options.declare(self)   # source, machine, empty_transfer and the parse budgets (README "Limits")
         self.status = StatusReporter(self)
         self.pub = self.create_publisher(TopologyMsg, TOPOLOGY, leased(LATCHED))
         self.source = PatternSource(lambda raw, fmt, src: parse(raw, format=fmt, source=src,

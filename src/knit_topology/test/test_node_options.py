@@ -20,7 +20,8 @@ class FakeNode:
 def test_declare_and_read_every_budget_and_the_machine():
     node = FakeNode(machine="kniterate", max_loops=10)
     node_options.declare(node)
-    assert set(node.params) == {"machine", "empty_transfer"} | set(kt.DEFAULT_LIMITS)
+    assert set(node.params) == {"pattern_file", "tying", "poll_period", "machine", "empty_transfer"} | set(
+        kt.DEFAULT_LIMITS)
     opts = node_options.read(node)
     assert opts["machine"] == "kniterate" and opts["max_loops"] == 10 and opts["max_stack"] == 64
     assert kt.parse_alphabet("gg\ngg", **{**opts, "max_loops": 100}).profile == "kniterate"
