@@ -13,15 +13,16 @@ import json
 import sys
 import time
 
-# Scaling law of the per-step cost (an estimate, not a measurement of the program): an implicit DMS step is
-# dominated by a sparse direct factorization of the fabric's KKT matrix, whose cost for a 2D mesh grows as N^1.5
-# with a nested-dissection ordering (George 1973). Anchor: the default scene (9,780 DoFs) runs at 1.04x real time
-# with dt = 0.05 s, i.e. 48 ms per step (README, measured). Today's engine does worse on large fabrics (README,
-# "Known limits"), so read the figure as what a well-ordered solver would need.
+# Scaling laws of the simulation cost (estimates, not measurements of the program), fitted by `knit bench perf`
+# (docs/bench/perf.md, 5x5 ... 70x70 jersey at the default scene's settings, dt 0.05 s): a step's wall time grows
+# as DoFs^0.95 from 93 ms at 9,780 DoFs (the default scene's size); the first step, which factors the step matrix,
+# as DoFs^1.19 from 2.4 s. Past about 200k DoFs the factorization is out of SuperLU's reach (100x100 jersey).
 REF_DOFS = 9_780
-REF_STEP_S = 0.048
+REF_STEP_S = 0.093
+EXPONENT = 0.95
+REF_FIRST_S = 2.4
+FIRST_EXPONENT = 1.19
 REF_DT = 0.05
-EXPONENT = 1.5
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -89,11 +90,14 @@ def check(path: str, args) -> dict:
             out["rest_state"]["limit_error"] = str(e)
         dofs = est["dofs"]
         step = REF_STEP_S * (dofs / REF_DOFS) ** EXPONENT
+        first = REF_FIRST_S * (dofs / REF_DOFS) ** FIRST_EXPONENT
         out["simulation"] = {"dofs": dofs, "estimated_step_s": float(f"{step:.3g}"),
+                             "estimated_first_step_s": float(f"{first:.3g}"),
                              "estimated_real_time_factor": float(f"{REF_DT / step:.3g}") if step else None,
-                             "scaling_law": f"step time ~ {REF_STEP_S * 1e3:.0f} ms x (DoFs / {REF_DOFS:,})^"
-                                            f"{EXPONENT} (sparse factorization of a 2D fabric, anchored on the "
-                                            f"default scene's measured step at dt {REF_DT} s)"}
+                             "scaling_law": f"step ~ {REF_STEP_S * 1e3:.0f} ms x (DoFs / {REF_DOFS:,})^{EXPONENT}, "
+                                            f"first step ~ {REF_FIRST_S:g} s x (DoFs / {REF_DOFS:,})^"
+                                            f"{FIRST_EXPONENT} (knit bench perf, default scene settings, dt "
+                                            f"{REF_DT} s)"}
     except kg.GeometryError as e:
         out["rest_state"] = {"error": str(e)}
     out["ok"] = True
@@ -128,8 +132,8 @@ def render(r: dict) -> str:
             lines.append(f"    over budget: {rs['limit_error']}")
         s = r["simulation"]
         lines.append(f"  simulation: {s['dofs']:,} DoFs; estimated {s['estimated_step_s'] * 1e3:.3g} ms per step "
-                     f"(~{s['estimated_real_time_factor']:g}x real time at dt {REF_DT} s) -- an estimate: "
-                     f"{s['scaling_law']}")
+                     f"(~{s['estimated_real_time_factor']:g}x real time at dt {REF_DT} s), first step "
+                     f"{s['estimated_first_step_s']:g} s -- an estimate: {s['scaling_law']}")
     return "\n".join(lines)
 
 
