@@ -159,7 +159,8 @@ def run(args, argv) -> int:
     ok = [r for r in rows if "dofs" in r]
     base = next((r for r in ok if np.isfinite(r.get("steady", np.nan))), None)
     slope, line = fit_slope(ok, "steady")
-    slope1, line1 = fit_slope(ok, "first")
+    # a first step whose factorization failed (past the solver's reach) timed the failure, not a step
+    slope1, line1 = fit_slope([r for r in ok if r.get("factorizations", 1) > 0], "first")
 
     fig, axes = common.new_figure(2, 1, width=5.4)
     ax = axes[0][0]

@@ -16,12 +16,13 @@ import time
 # Scaling laws of the simulation cost (estimates, not measurements of the program), fitted by `knit bench perf`
 # (docs/bench/perf.md, 5x5 ... 70x70 jersey at the default scene's settings, dt 0.05 s): a step's wall time grows
 # as DoFs^0.95 from 93 ms at 9,780 DoFs (the default scene's size); the first step, which factors the step matrix,
-# as DoFs^1.19 from 2.4 s. Past about 200k DoFs the factorization is out of SuperLU's reach (100x100 jersey).
+# as DoFs^1.2 from 2.4 s (1.19 as fitted with 100x100's failed factorization, 1.21 without it). Past about 200k
+# DoFs the factorization is out of SuperLU's reach (100x100 jersey).
 REF_DOFS = 9_780
 REF_STEP_S = 0.093
 EXPONENT = 0.95
 REF_FIRST_S = 2.4
-FIRST_EXPONENT = 1.19
+FIRST_EXPONENT = 1.2
 REF_DT = 0.05
 
 
