@@ -89,6 +89,7 @@ def run(args, argv) -> int:
     keys.append("other")
     y = np.arange(len(results))
     left = np.zeros(len(results))
+    colors = dict(zip(keys, plt_colors(len(keys))))   # one colour each: more keys than the default cycle holds
     for k in keys:
         vals = []
         for full, _ in results.values():
@@ -100,12 +101,12 @@ def run(args, argv) -> int:
             vals.append(100 * v / full["step"])
         vals = np.array(vals)
         if vals.any():
-            ax.barh(y, vals, left=left, label=k)
+            ax.barh(y, vals, left=left, label=k, color=colors[k])
             left += vals
     ax.set_yticks(y, list(results), fontsize=7)
     ax.set_xlabel("share of step wall time (%)", fontsize=8)
     ax.set_title("each effect's and solver phase's share of a step", fontsize=9)
-    ax.legend(fontsize=6, ncol=2, loc="lower left", bbox_to_anchor=(0.0, 1.08))
+    ax.legend(fontsize=6, ncol=4, loc="upper center", bbox_to_anchor=(0.5, -0.2))
     ax.tick_params(labelsize=7)
     ax = axes[0][1]
     labels = sorted({v["label"] for _, vs in results.values() for v in vs})
@@ -138,3 +139,9 @@ def run(args, argv) -> int:
                     + rep.table(["variant", "step (s)", "speed-up (×)", "rejected", "note"], rows))
     rep.finish()
     return 0
+
+
+def plt_colors(n: int) -> list:
+    import matplotlib
+    cmap = matplotlib.colormaps["tab20"]
+    return [cmap(i % 20) for i in range(n)]
