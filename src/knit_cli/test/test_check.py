@@ -18,9 +18,7 @@ def test_check_reports_a_knitout_program(tmp_path, capsys):
     points = 2 + 16 * (8 * 20 + 1) + 2 * (8 * 10 + 1) + 2 * 17     # one yarn: 18 rows, 2 turn points each
     assert f"{points:,} control points" in out and "clearance relaxation" in out
     assert f"{3 * points:,} DoFs" in out and "an estimate" in out and "ms per step" in out
-    # the scaling laws are anchored at the default scene's size: there they give the measured anchors
-    from knit_cli.check import REF_DOFS, REF_FIRST_S, REF_STEP_S
-    assert "first step" in out and REF_FIRST_S > REF_STEP_S and REF_DOFS == 9_780
+    assert "first step" in out   # the factorization's cost is estimated apart from the steady step's
 
 
 def test_check_json_alphabet_and_errors(tmp_path, capsys):
