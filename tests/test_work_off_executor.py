@@ -37,7 +37,13 @@ def gate():
 
 
 @pytest.mark.parametrize("newest", ["ggg\nggg\nggg\nggg\n", "gg\ngg\n"], ids=["new text", "the held text again"])
-def test_pattern_node_parses_off_the_executor_and_the_newest_text_wins(ros, gate, newest):
+def test_pattern_node_parses_off_the_executor_and_the_newest_text_wins(ros, gate, newest, monkeypatch):
+    received, on_text = [], pattern_node.PatternNode._on_text
+
+    def recording_on_text(self, msg):
+        on_text(self, msg)
+        received.append(msg.data)  # after it is submitted
+    monkeypatch.setattr(pattern_node.PatternNode, "_on_text", recording_on_text)
     node = InProcessNode(pattern_node.PatternNode, tying="jersey")
     probe = Probe()
     try:
@@ -62,7 +68,8 @@ def test_pattern_node_parses_off_the_executor_and_the_newest_text_wins(ros, gate
         for t in texts:
             pub.publish(String(data=t))
         assert _params_reply(probe, "pattern").values  # callbacks run while the parse is held
-        probe.wait_for(lambda: node.node.worker._pending is not None, 10, "the flood to reach the node")
+        # The node's queue keeps the newest 10 texts of the burst; the gate opens once the newest has arrived.
+        probe.wait_for(lambda: len(received) > 1 and received[-1] == texts[-1], 10, "the newest text to reach the node")
         gate.set()
         last = probe.wait_for(lambda: [m for m in probe.messages(TOPOLOGY) if m.pattern_text == texts[-1]], 30,
                               "the newest text's topology")[-1]
