@@ -59,7 +59,8 @@ def _name(argv) -> str:
     return ' '.join(text[:2])[-40:]
 
 
-def soak(tmp_path, knit_up, seconds: float, split_bytes: int, prune: bool = False, max_yarn_rate: float = 0.0):
+def soak(tmp_path, knit_up, seconds: float, split_bytes: int, prune: bool = False, max_yarn_rate: float = 0.0,
+         rrd_split_bytes: int | None = None):
     scene = yaml.safe_load((SCENES / 'hanging_swatch.yaml').read_text())
     scene['name'] = 'hanging_swatch_endless'
     scene['run']['duration'] = 0.0  # never stops: a steady stream for the whole soak
@@ -69,7 +70,8 @@ def soak(tmp_path, knit_up, seconds: float, split_bytes: int, prune: bool = Fals
     params = tmp_path / 'soak_params.yaml'
     params.write_text(yaml.safe_dump({
         'rerun': {'ros__parameters': {'viewer': 'serve', 'rrd_path': str(rrd), 'viewer_memory_limit': VIEWER_LIMIT,
-                                      'max_yarn_rate': float(max_yarn_rate)}},
+                                      'max_yarn_rate': float(max_yarn_rate),
+                                      **({} if rrd_split_bytes is None else {'rrd_max_size': rrd_split_bytes})}},
         'recorder': {'ros__parameters': {'bag_dir': str(bag), 'max_bag_size': int(split_bytes)}}}))
     k = knit_up(str(scene_file), '--params-file', str(params), '--duration', str(seconds))
     t0 = time.monotonic()
@@ -105,22 +107,25 @@ def soak(tmp_path, knit_up, seconds: float, split_bytes: int, prune: bool = Fals
     assert counts.get('/knit/topology') == 1 and counts.get('/knit/rest_state') == 1, counts
     span = meta['duration']['nanoseconds'] / 1e9
     states = counts['/knit/yarn_state']
+    parts = sorted(tmp_path.glob('soak*.rrd'))  # soak.rrd, soak_1.rrd, ...: split at the bridge's rrd_max_size
+    rrd_bytes = sum(p.stat().st_size for p in parts)
     print(f'bag: {states} yarn states in {span:.0f} s over {len(files)} files, {sizes / 1e6:.0f} MB '
-          f'({sizes / 1e9 * 3600 / span:.1f} GB/h if not pruned); rrd: {rrd.stat().st_size / 1e6:.0f} MB '
-          f'({rrd.stat().st_size / 1e9 * 3600 / span:.1f} GB/h); {states / span:.1f} yarn states/s; per yarn state: '
-          f'bag {sizes / states / 1e3:.0f} kB, rrd {rrd.stat().st_size / states / 1e3:.0f} kB')
+          f'({sizes / 1e9 * 3600 / span:.1f} GB/h if not pruned); rrd: {rrd_bytes / 1e6:.0f} MB in {len(parts)} '
+          f'files ({rrd_bytes / 1e9 * 3600 / span:.1f} GB/h); {states / span:.1f} yarn states/s; per yarn state: '
+          f'bag {sizes / states / 1e3:.0f} kB, rrd {rrd_bytes / states / 1e3:.0f} kB')
     for n in names:
         assert second[n] - first[n] < RSS_GROWTH_MB, f'{n} grew {second[n] - first[n]:.0f} MB: {report}'
     assert [f['path'] for f in meta['files']] == files and len(files) >= 2
     if not prune:
         with BagReader(bag) as r:  # every split file is finalized and read as one bag
             assert r.topics['/knit/yarn_state'].message_count == counts['/knit/yarn_state']
-    assert rrd.stat().st_size > 0
-    return counts
+    assert parts[0] == rrd and all(p.stat().st_size > 0 for p in parts)
+    return counts, parts
 
 
 def test_soak_two_minutes(ros, tmp_path, knit_up):
-    soak(tmp_path, knit_up, 120.0, split_bytes=8 * 1024 * 1024)
+    _, parts = soak(tmp_path, knit_up, 120.0, split_bytes=8 * 1024 * 1024, rrd_split_bytes=32 * 1024 * 1024)
+    assert len(parts) >= 2, parts  # every yarn state is stored: well over 32 MiB in 2 minutes
 
 
 @pytest.mark.slow

@@ -239,6 +239,10 @@ class SceneLogger:
             self.rec.log('/world', rr.ViewCoordinates.RIGHT_HAND_Y_UP, static=True)
             self._static_done = True
 
+    def new_part(self) -> None:
+        """The sinks moved to a new .rrd part: log the static rows into it again."""
+        self._static_done = False
+
     def log(self, topic: str, msg) -> None:
         """Log one message. Raises InputError (after logging it to /status) for bad input."""
         handler = {TOPIC_TOPOLOGY: self.log_topology, TOPIC_REST: self.log_rest_state,

@@ -8,6 +8,11 @@ viewer modes
     none   no live viewer
 ``rrd_path`` non-empty adds a FileSink. close() flushes and disconnects, which writes the .rrd footer.
 
+Split .rrd: a FileSink holds an index entry for everything it has written until its footer is written, so one
+endless file grows the bridge's memory without bound (about 300 MB in the 1-hour soak). With ``max_size``
+(bytes) or ``max_duration`` (s of wall time) set, ``maybe_split()`` closes the current file and continues in
+``<stem>_1.rrd``, ``<stem>_2.rrd``, ... (the same recording: ``rerun <stem>*.rrd`` opens them as one).
+
 Ports: a port something else listens on (another graph's viewer) is a PortError, never a connection to that
 viewer; port 0 picks a free one. The viewer runs in its own process group (a Ctrl-C to the graph reaches the
 bridge only, which flushes, disconnects and then stops its viewer: no transport errors) and dies with the
@@ -86,18 +91,23 @@ class Sinks:
 
     def __init__(self, rec: rr.RecordingStream, viewer: str = 'auto', rrd_path: str = '',
                  grpc_port: int = BASE_GRPC_PORT, web_port: int = BASE_WEB_PORT, log=print,
-                 memory_limit: str = '', start_timeout: float = 20.0):
+                 memory_limit: str = '', start_timeout: float = 20.0, max_size: int = 0,
+                 max_duration: float = 0.0):
+        if not (max_size >= 0 and max_duration >= 0):
+            raise ValueError(f'rrd split limits must be >= 0 (0 = never), got max_size={max_size!r} bytes, '
+                             f'max_duration={max_duration!r} s')
         self.rec = rec
+        self.max_size, self.max_duration = int(max_size), float(max_duration)
         self.mode = resolve_mode(viewer)
         self.rrd_path = str(rrd_path or '')
         self.server: subprocess.Popen | None = None
         self.urls: list[str] = []
         self.grpc_port, self.web_port = int(grpc_port), int(web_port)
-        sinks = []
+        self.parts: list[Path] = [Path(self.rrd_path)] if self.rrd_path else []
+        self._url = ''
         if self.mode in ('spawn', 'serve'):
             self._start_viewer(memory_limit, start_timeout, log)  # raises PortError before any sink is set
-            url = grpc_url(self.grpc_port)
-            sinks.append(rr.GrpcSink(url))
+            url = self._url = grpc_url(self.grpc_port)
             if self.mode == 'serve':
                 self.urls = [f'http://{HOST}:{self.web_port}/?url={url}', url]
                 log(f'Rerun web viewer: http://{HOST}:{self.web_port}/?url={url}  '
@@ -106,11 +116,34 @@ class Sinks:
                 self.urls = [url]
         if self.rrd_path:
             Path(self.rrd_path).parent.mkdir(parents=True, exist_ok=True)
-            sinks.insert(0, rr.FileSink(self.rrd_path))
+        self._set_sinks()
+
+    def _set_sinks(self) -> None:
+        sinks = ([rr.FileSink(str(self.parts[-1]))] if self.parts else []) + ([rr.GrpcSink(self._url)]
+                                                                               if self._url else [])
+        self._part_started = time.monotonic()
         if sinks:
-            rec.set_sinks(*sinks, default_blueprint=rrd_build.blueprint())
+            self.rec.set_sinks(*sinks, default_blueprint=rrd_build.blueprint())
         else:
-            rec.set_sinks()  # drop everything (no buffering in memory)
+            self.rec.set_sinks()  # drop everything (no buffering in memory)
+
+    def maybe_split(self) -> Path | None:
+        """Start the next .rrd part when the current one is over max_size or max_duration; returns its path."""
+        if not self.parts or not (self.max_size or self.max_duration):
+            return None
+        current = self.parts[-1]
+        size = current.stat().st_size if current.exists() else 0
+        if not ((self.max_size and size >= self.max_size) or
+                (self.max_duration and time.monotonic() - self._part_started >= self.max_duration)):
+            return None
+        first = self.parts[0]
+        self.parts.append(first.with_name(f'{first.stem}_{len(self.parts)}{first.suffix}'))
+        try:
+            self.rec.flush(timeout_sec=10.0)
+        except Exception:  # noqa: BLE001 - a lagging viewer must not stop the split (as in close())
+            pass
+        self._set_sinks()   # the old FileSink is dropped: its footer is written and its index freed
+        return self.parts[-1]
 
     def _start_viewer(self, memory_limit: str, start_timeout: float, log) -> None:
         ports = [('grpc_port', self.grpc_port)] + ([('web_port', self.web_port)] if self.mode == 'serve' else [])

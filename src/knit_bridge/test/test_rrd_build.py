@@ -175,3 +175,35 @@ def test_bad_binding_contact_is_rejected_with_index():
     rec.memory_recording()
     with pytest.raises(rrd_build.InputError, match='binding contact 1 names segment 99 of yarn'):
         rrd_build.SceneLogger(rec).log('/knit/rest_state', m)
+
+
+def test_rrd_splits_by_size_into_parts_of_one_recording(tmp_path):
+    from bridge_testutil import rerun_cli
+    path = tmp_path / 'x.rrd'
+    rec = rrd_sinks.new_recording('split_test')
+    sinks = rrd_sinks.Sinks(rec, viewer='none', rrd_path=str(path), max_size=1)
+    lg = rrd_build.SceneLogger(rec)
+    lg.log('/knit/rest_state', synth.rest_state(2, 20))
+    lg.log('/knit/yarn_state', synth.yarn_state(2, 20, 0.0))
+    rec.flush()
+    assert sinks.maybe_split() == tmp_path / 'x_1.rrd'
+    lg.new_part()
+    lg.log('/knit/yarn_state', synth.yarn_state(2, 20, 0.1))
+    sinks.close()
+    assert sinks.parts == [path, tmp_path / 'x_1.rrd']
+    for part in sinks.parts:
+        assert rerun_cli('rrd', 'verify', part).returncode == 0
+    first = {str(c.entity_path) for c in RrdReader(str(path)).stream()}
+    second = {str(c.entity_path) for c in RrdReader(str(tmp_path / 'x_1.rrd')).stream()}
+    assert {'/world/rest/yarns', '/world/yarns'} <= first
+    assert '/world/yarns' in second and '/world' in second and '/world/rest/yarns' not in second
+    assert [[e.recording_id for e in RrdReader(str(p)).recordings()] for p in sinks.parts] == [['split_test']] * 2
+
+
+def test_rrd_split_limits_are_checked(tmp_path):
+    rec = rrd_sinks.new_recording()
+    with pytest.raises(ValueError, match='max_size'):
+        rrd_sinks.Sinks(rec, viewer='none', rrd_path=str(tmp_path / 'x.rrd'), max_size=-1)
+    sinks = rrd_sinks.Sinks(rec, viewer='none', rrd_path=str(tmp_path / 'y.rrd'))
+    assert sinks.maybe_split() is None  # 0 = one file
+    sinks.close()
