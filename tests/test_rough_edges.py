@@ -28,6 +28,19 @@ def test_demo_lists_no_bag_and_suggests_no_replay_when_the_recorder_died(tmp_pat
     assert ok and "knit replay" in text
 
 
+def test_demo_names_every_part_of_a_split_rrd(tmp_path):
+    from knit_cli.demo import report
+    rrd, bag = tmp_path / "d.rrd", tmp_path / "d"
+    bag.mkdir()
+    (bag / "metadata.yaml").write_text("rosbag2_bagfile_information: {}\n")
+    for name in ("d.rrd", "d_1.rrd", "d_2.rrd", "d_4.rrd"):  # d_4 is no part: d_3 is missing
+        (tmp_path / name).write_bytes(b"rrd")
+    text, ok = report(str(rrd), str(bag))
+    assert ok and "+ 2 more part(s)" in text
+    viewer_line = next(line for line in text.splitlines() if line.strip().startswith("rerun "))
+    assert [w.rsplit("/", 1)[-1] for w in viewer_line.split("#")[0].split()[1:]] == ["d.rrd", "d_1.rrd", "d_2.rrd"]
+
+
 def test_knit_render_help_prints_help_and_creates_nothing(tmp_path):
     out = _run("-m", "knit_cli", "render", "--help", cwd=tmp_path)
     assert out.returncode == 0, out.stderr

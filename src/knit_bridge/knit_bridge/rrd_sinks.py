@@ -37,6 +37,20 @@ from .ports import BASE_GRPC_PORT, BASE_WEB_PORT, HOST, PortError, any_free_port
 VIEWER_MODES = ('auto', 'spawn', 'serve', 'none')
 
 
+def part_path(first, k: int) -> Path:
+    """Part k of a split .rrd: the first part is the path itself, then <stem>_1.rrd, <stem>_2.rrd, ..."""
+    first = Path(first)
+    return first if k == 0 else first.with_name(f'{first.stem}_{k}{first.suffix}')
+
+
+def parts_on_disk(first) -> list[Path]:
+    """The parts of a (possibly split) .rrd that exist, in order."""
+    out = []
+    while part_path(first, len(out)).is_file():
+        out.append(part_path(first, len(out)))
+    return out
+
+
 def _die_with_parent():
     libc = ctypes.CDLL(None, use_errno=True)
     parent = os.getpid()
@@ -136,8 +150,7 @@ class Sinks:
         if not ((self.max_size and size >= self.max_size) or
                 (self.max_duration and time.monotonic() - self._part_started >= self.max_duration)):
             return None
-        first = self.parts[0]
-        self.parts.append(first.with_name(f'{first.stem}_{len(self.parts)}{first.suffix}'))
+        self.parts.append(part_path(self.parts[0], len(self.parts)))
         try:
             self.rec.flush(timeout_sec=10.0)
         except Exception:  # noqa: BLE001 - a lagging viewer must not stop the split (as in close())

@@ -45,7 +45,7 @@ def run(args: argparse.Namespace) -> int:
         rc = up.run(up_args)
     finally:
         os.unlink(f.name)
-    png_ok = os.path.exists(rrd) and not args.no_screenshot and _screenshot(rrd, png)
+    png_ok = os.path.exists(rrd) and not args.no_screenshot and _screenshot(rrd_parts(rrd), png)
     text, ok = report(rrd, bag, png if png_ok else None)
     print(text)
     return 0 if ok and rc == 0 else (rc or 1)
@@ -55,9 +55,12 @@ def report(rrd: str, bag: str, png: str | None = None) -> tuple[str, bool]:
     """What the demo produced, from what is on disk: a bag counts only when the recorder finalized it
     (metadata.yaml written on a clean close); (text, every output ok)."""
     bag_ok = os.path.isfile(os.path.join(bag, "metadata.yaml"))
-    rrd_ok = os.path.isfile(rrd)
+    parts = rrd_parts(rrd)
+    rrd_ok = bool(parts)
     lines = ["", "knit demo produced:" if (rrd_ok or bag_ok) else "knit demo produced nothing usable:"]
-    lines.append(f"  {'Rerun recording':<26} {rrd}" + ("" if rrd_ok else "  (missing!)"))
+    lines.append(f"  {'Rerun recording':<26} {rrd}" + ("" if rrd_ok else "  (missing!)")
+                 + (f"  (+ {len(parts) - 1} more part(s), split at the bridge's rrd_max_size)"
+                    if len(parts) > 1 else ""))
     if bag_ok:
         lines.append(f"  {'MCAP bag (rosbag2 layout)':<26} {bag}")
     elif os.path.isdir(bag) and any(f.endswith(".mcap") for f in os.listdir(bag)):
@@ -70,21 +73,26 @@ def report(rrd: str, bag: str, png: str | None = None) -> tuple[str, bool]:
     if rrd_ok or bag_ok:
         lines += ["", "open them with:"]
     if rrd_ok:
-        lines.append(f"  rerun {os.path.relpath(rrd)}              # the recording in the viewer")
+        lines.append(f"  rerun {' '.join(os.path.relpath(p) for p in parts)}              # the recording in the viewer")
     if bag_ok:
         lines.append(f"  knit replay {os.path.relpath(bag)}        # republish the bag on ROS topics")
         lines.append(f"  knit bag2rrd {os.path.relpath(bag)} -o x.rrd")
     return "\n".join(lines), rrd_ok and bag_ok
 
 
-def _screenshot(rrd: str, png: str) -> bool:
+def rrd_parts(rrd: str) -> list[str]:
+    from knit_bridge.rrd_sinks import parts_on_disk
+    return [str(p) for p in parts_on_disk(rrd)]
+
+
+def _screenshot(rrds: list[str], png: str) -> bool:
     rerun = os.path.join(os.path.dirname(sys.executable), "rerun")
     if not (shutil.which("xvfb-run") and os.path.exists(rerun)):
         return False
     try:
         # The virtual screen is larger than the window so that Xvfb's pointer (at the screen centre) sits at
         # the window's corner instead of raising a hover tooltip over the fabric.
-        subprocess.run(["xvfb-run", "-a", "-s", "-screen 0 2600x1700x24", rerun, rrd, "--screenshot-to", png, "--window-size", "1280x800",
+        subprocess.run(["xvfb-run", "-a", "-s", "-screen 0 2600x1700x24", rerun, *rrds, "--screenshot-to", png, "--window-size", "1280x800",
                         "--bind", "127.0.0.1", "--port", "auto"],
                        check=True, timeout=120, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     except (subprocess.SubprocessError, OSError):
