@@ -12,6 +12,14 @@ SUBCOMMANDS = {
     "effects": "each effect's share of step time on every shipped scene, and the speed-up from leaving it out",
     "fabric": "jersey tensile tests (course, wale; sliding off and on) against measured force per width",
     "latency": "pattern save -> topology -> rest state -> first yarn state, distribution over repeated edits",
+    "realtime": "a shipped scene in process for T s: real-time factor, steps, factorizations; error of its first "
+                "second against a converged run; optionally the same on a baseline checkout's engine",
+    "linalg": "sparse direct solvers on the engine's own step matrix: factorization and solve time, residual",
+    "rest": "every named tying's rest state: size, closest unbound approach, interlocks realised, build time",
+    "knitout": "a generated knitout program (80 x 125): import, rest state, first simulated seconds; budget refusals",
+    "machine": "a job streamed through the virtual machine into the twin against parsing it at once; AYAB decoding",
+    "limits": "oversized inputs against the nodes' budgets: time to the ERROR on /knit/status, the node's peak memory",
+    "hosts": "yarn states between two network namespaces (root): delivery, throughput, latency per link and QoS",
 }
 
 
