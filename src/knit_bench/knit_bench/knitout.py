@@ -63,7 +63,7 @@ def run(args, argv) -> int:
         topo, t = timed(kt.load_file, path)
         what = (f"{n} × {r} knitout ({os.path.getsize(path) / 1e6:.2f} MB, {len(topo.loops):,} loops, "
                 f"{len(topo.rows)} rows, machine {topo.profile}, {len(topo.warnings)} warning(s)): import")
-        rows.append((what, f"{fmt(t)} s", f"{t / t_bp:.0f}", f"{rss_mb():.0f}"))
+        rows.append((what, f"{fmt(t)} s", fmt(t / t_bp, 2), f"{rss_mb():.0f}"))
         rep.progress(f"{what} {t:.2f} s")
         return topo
 
@@ -72,7 +72,7 @@ def run(args, argv) -> int:
     rest, t_r = timed(kg.build_rest_state, topo)
     rows.append((f"its rest state: {len(rest.points):,} control points (estimated {est['control_points']:,}), "
                  f"{rest.bindings.n_constraints:,} constraints, relaxation {'on' if est['relaxed'] else 'off'}",
-                 f"{fmt(t_r)} s", f"{t_r / t_br:.0f}", f"{rss_mb():.0f}"))
+                 f"{fmt(t_r)} s", fmt(t_r / t_br, 2), f"{rss_mb():.0f}"))
     rep.progress(f"rest state {t_r:.2f} s")
     if args.big:
         program(200, 990)
@@ -110,7 +110,7 @@ def run(args, argv) -> int:
         ["stage", "wall time", "× baseline", "max RSS so far (MB)"], rows))
     if sims:
         rep.section(f"## {sim:g} s simulated on its rest state (hanging_swatch: gravity, pinned top row)\n\n" +
-                    rep.table(["simulated t (s)", "wall for the last 0.25 s (s)", "× real time", "max RSS (MB)"],
+                    rep.table(["simulated t (s)", "wall for this chunk (up to 0.25 s simulated) (s)", "× real time", "max RSS (MB)"],
                               sims))
     rep.finish()
     return 0

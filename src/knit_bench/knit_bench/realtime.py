@@ -89,11 +89,8 @@ def measure(scene_name, size, T, first, ref_dt, progress) -> dict:
 
 
 def baseline(dir_, argv_json, progress) -> dict:
-    """measure() in a child process whose engine packages come from the checkout at dir_."""
-    paths = [os.path.join(os.path.abspath(dir_), "src", p) for p in ENGINE_PACKAGES]
-    missing = [p for p in paths if not os.path.isdir(p)]
-    if missing:
-        raise SystemExit(f"knit bench realtime: --baseline {dir_}: no {', '.join(missing)}")
+    """measure() in a child process whose engine packages (those it has) come from the checkout at dir_."""
+    paths = [p for p in (os.path.join(os.path.abspath(dir_), "src", p) for p in ENGINE_PACKAGES) if os.path.isdir(p)]
     env = dict(os.environ, PYTHONPATH=os.pathsep.join(paths + [os.environ.get("PYTHONPATH", "")]))
     proc = subprocess.Popen([sys.executable, "-m", "knit_bench.realtime", argv_json], env=env,
                             stdout=subprocess.PIPE, text=True)
@@ -136,7 +133,7 @@ def _rows(m) -> list:
              f"{m['first_factorizations']} factorizations = {fmt(m['first_factor_s'])} s; without them "
              f"{fmt(without)}×)"),
             (f"first {m['first']:g} s: RMS position error against the reference",
-             f"**{100 * m['error']:.2f} %** of its {fmt(1e3 * m['ref_disp'])} mm RMS displacement"),
+             f"**{fmt(100 * m['error'])} %** of its {fmt(1e3 * m['ref_disp'])} mm RMS displacement"),
             (f"reference (dt {m['ref_dt']:g} s, {m['ref_options']})", f"{fmt(m['ref_wall'])} s wall")]
 
 
@@ -145,6 +142,9 @@ def run(args, argv) -> int:
     size = args.size or (6 if quick else None)
     T = args.T or (0.5 if quick else 30.0)
     first = args.first or (0.2 if quick else 1.0)
+    if args.baseline and not os.path.isdir(os.path.join(args.baseline, "src", "knit_sim")):
+        print(f"knit bench realtime: --baseline {args.baseline}: no src/knit_sim there", file=sys.stderr)
+        return 2
     rep = common.Report("realtime", args.out, argv)
     what = [args.scene, size, T, first, args.ref_dt]
     rep.progress(f"{args.scene}" + (f" ({size}x{size} jersey)" if size else "") + f": {T:g} s, then the first "
