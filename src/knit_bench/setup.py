@@ -14,7 +14,7 @@ setup(
     zip_safe=True,
     maintainer="knit twin team",
     maintainer_email="knit-twin@example.com",
-    description="knit bench: work-precision, cost scaling, effect cost and edit latency of the knit twin.",
+    description="knit bench: the measurements behind the README figures of the knit twin (accuracy, cost, latency, limits, links).",
     license="Apache-2.0",
     extras_require={"test": ["pytest"]},
 )

@@ -1,5 +1,7 @@
-"""`knit bench accuracy|perf|effects|fabric|latency [--quick] [--out DIR]`: writes DIR/<name>.md and DIR/<name>_*.png
-(default docs/bench), each stamped with the machine and the exact command; progress on the terminal."""
+"""`knit bench SUBCOMMAND [--quick] [--out DIR] [options]`: the measurements behind every figure the README quotes.
+Each writes DIR/<name>.md (and DIR/<name>_*.png where a plot helps; default DIR docs/bench), stamped with the
+machine and the exact command; progress on the terminal. --quick: seconds-long sizes (what the tests run).
+`hosts` needs root (network namespaces): `sudo tools/run.sh knit bench hosts`."""
 from __future__ import annotations
 
 import argparse

@@ -28,7 +28,7 @@ COMMANDS: Dict[str, Tuple[str, str]] = {
     'bag-recover': ('knit_bridge.bag_recover:cli', 'finalize a bag whose recorder was killed (no metadata.yaml)'),
     'render': ('knit_geometry.render:main', 'render tyings\' rest states to PNG: knit render OUT_DIR [TYING...]'),
     'check': ('knit_cli.check', 'what the twin will do with a program: rows, loops, warnings, rest-state size, sim cost'),
-    'bench': ('knit_bench.cli:main', 'benchmarks: knit bench accuracy|perf|effects|fabric|latency [--quick] -> docs/bench/'),
+    'bench': ('knit_bench.cli:main', 'the measurements behind the README\'s figures: knit bench SUBCOMMAND [--quick] -> docs/bench/'),
 }
 
 ENTRY_POINT_GROUP = 'knit_cli.commands'
