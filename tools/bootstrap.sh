@@ -11,7 +11,7 @@ PY=${PYTHON:-python3}
 say() { printf '\033[1mbootstrap:\033[0m %s\n' "$*"; }
 
 # 1. Debian packages: only what is missing, only where we may install.
-# iproute2: the across-hosts test's network namespaces; nftables: random loss in bench/bench_across_hosts.py.
+# iproute2: the across-hosts test's network namespaces; nftables: random loss in `knit bench hosts`.
 debs=(xvfb xauth mesa-vulkan-drivers cmake g++ make iproute2 nftables)
 missing=()
 for p in "${debs[@]}"; do dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "ok installed" || missing+=("$p"); done

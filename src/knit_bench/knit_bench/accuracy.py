@@ -13,7 +13,7 @@
     Catmull-Rom tension.
 (b) Jersey swatches (hanging_swatch settings on an n x n plain jersey): RMS position error at time T against
     a reference run at a fine dt with a tight Newton tolerance, as a fraction of the RMS displacement (the measure of
-    bench/bench_default_scene.py). The reference's own convergence is measured: the same run at dt/2.
+    `knit bench realtime`). The reference's own convergence is measured: the same run at dt/2.
     Spatial choices on the jersey (Gauss points, contact on/off) are compared at the same dt and tolerance
     against the finest choice, so the difference is the spatial one.
 Wall times are ratios against the scene's own settings measured in the same run.

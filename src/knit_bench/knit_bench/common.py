@@ -268,7 +268,7 @@ def runner(scene, fields: dict, gauss: Optional[int] = None):
 
 def rms_error(q: np.ndarray, q_ref: np.ndarray, rest: np.ndarray) -> float:
     """RMS |q - q_ref| over control points as a fraction of the RMS displacement |q_ref - rest|
-    (the measure of bench/bench_default_scene.py)."""
+    (the measure of `knit bench realtime`)."""
     disp = np.sqrt(np.mean(np.sum((q_ref - rest) ** 2, axis=1)))
     return float(np.sqrt(np.mean(np.sum((q - q_ref) ** 2, axis=1))) / max(disp, 1e-300))
 

@@ -39,7 +39,7 @@ WATCH = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST, reliability=Reliabi
                    durability=DurabilityPolicy.VOLATILE, liveliness=LivelinessPolicy.AUTOMATIC,
                    liveliness_lease_duration=Duration(seconds=WATCH_LEASE))
 # Remote viewers on slow links: newest sample only. Reliable: on a lossy link best effort lost 13-100 % of thin
-# samples, reliable depth 1 none to 16 % (bench/bench_across_hosts.py); a repair gives way to the next sample, and a
+# samples, reliable depth 1 none to 16 % (`knit bench hosts`); a repair gives way to the next sample, and a
 # slow link holds back only the thin relay's process, never the sim.
 THIN = profile(_t.THIN)
 

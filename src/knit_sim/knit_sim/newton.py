@@ -70,7 +70,7 @@ class SolverData:
                 # against h^2 stiffness ~10 N/m per DoF). LDL^T without pivoting (qdldl, SuperLU symmetric mode)
                 # loses all accuracy on them; full partial pivoting (threshold 1) fills in without bound when a
                 # stiffness is missing (minutes); a symmetric order fills in 10x (the zero block forces pivots
-                # off the diagonal). Measured in bench/bench_linalg.py.
+                # off the diagonal). Measured by `knit bench linalg`.
                 lu = spla.splu(A.tocsc(), permc_spec="COLAMD", diag_pivot_thresh=0.1)
         except RuntimeError as exc:
             raise ModelError(f"{what} is singular (redundant or conflicting constraints?): {exc}") from None
