@@ -45,45 +45,51 @@ def _fields(scene, size):
 
 
 def _run(scene, fields, T, chunk, progress, label):
-    """Run `scene` for T s in chunks of whole steps; (runner, build s, wall s, per-chunk progress)."""
+    """Run `scene` for T s in chunks of whole steps, with progress; (runner, build s, wall s, why it stopped
+    early or "")."""
     from knit_sim.runner import SimRunner
     r = SimRunner(scene)
     t0 = time.perf_counter()
     r.load_rest(fields)
     build = time.perf_counter() - t0
     t0 = time.perf_counter()
-    done = 0.0
-    while done < T - 1e-9:
-        dt = r.sim.dt
-        step = min(dt * max(1, round(chunk / dt)), T - done)   # whole steps: a short one would refactorize
-        r.advance(step)
-        done += step
-        c = common.counters(r.sim)
-        progress(f"{label}: t = {done:.2f} s, {time.perf_counter() - t0:.1f} s wall, steps {r.sim.steps}, "
-                 f"rejected {r.sim.rejections}, factorizations {c.get('factorizations')}")
-    return r, build, time.perf_counter() - t0
+    done, failed = 0.0, ""
+    try:
+        while done < T - 1e-9:
+            dt = r.sim.dt
+            step = min(dt * max(1, round(chunk / dt)), T - done)   # whole steps: a short one would refactorize
+            r.advance(step)
+            done += step
+            c = common.counters(r.sim)
+            progress(f"{label}: t = {done:.2f} s, {time.perf_counter() - t0:.1f} s wall, steps {r.sim.steps}, "
+                     f"rejected {r.sim.rejections}, factorizations {c.get('factorizations')}")
+    except Exception as exc:      # an engine that gives up (SimulationError) is a result of the bench, not its crash
+        failed = f"{type(exc).__name__}: {str(exc)[:200]}"
+        progress(f"{label}: stopped at t = {r.sim.state.t:.2f} s: {failed}")
+    return r, build, time.perf_counter() - t0, failed
 
 
 def measure(scene_name, size, T, first, ref_dt, progress) -> dict:
     """All figures of one engine (the one importable here)."""
     scene = _scene(scene_name, T=max(T, first))
     fields = _fields(scene, size)
-    r, build, wall = _run(scene, fields, T, 10.0, progress, f"{T:g} s run")
+    r, build, wall, failed = _run(scene, fields, T, 10.0, progress, f"{T:g} s run")
     c = common.counters(r.sim)
     rest = r.model.disc.rest_q
     out = {"points": int(rest.shape[0]), "dt": r.sim.dt, "integrator": scene.integrator.get("name"),
-           "T": T, "build": build, "wall": wall, "steps": r.sim.steps, "rejections": r.sim.rejections,
+           "T": float(r.sim.state.t) if failed else T, "failed": failed, "build": build, "wall": wall, "steps": r.sim.steps, "rejections": r.sim.rejections,
            "counters": {k: int(v) for k, v in c.items()},
            "max_step": getattr(r.sim, "max_step_wall", None),
            "disp": float(np.sqrt(np.mean(np.sum((r.sim.state.q - rest) ** 2, axis=1))))}
-    r1, _, wall1 = _run(scene, fields, first, 0.25, progress, f"first {first:g} s")
+    r1, _, wall1, failed1 = _run(scene, fields, first, 0.25, progress, f"first {first:g} s")
     ref_scene = _scene(scene_name, T=first, dt=ref_dt, integrator=common.tight_options())
-    ref, _, wall_ref = _run(ref_scene, fields, first, 0.25, progress, f"reference dt {ref_dt:g}")
+    ref, _, wall_ref, failed_ref = _run(ref_scene, fields, first, 0.25, progress, f"reference dt {ref_dt:g}")
     q, q_ref = r1.sim.state.q, ref.sim.state.q
     fact = common.timers(r1.sim).get("factorization", 0.0)
     out.update(first=first, first_wall=wall1, first_factorizations=int(common.counters(r1.sim)["factorizations"]),
                first_factor_s=fact, ref_dt=ref_dt, ref_wall=wall_ref, ref_options=common.tight_options(),
-               error=common.rms_error(q, q_ref, rest),
+               first_failed=failed1, ref_failed=failed_ref,
+               error=None if failed1 or failed_ref else common.rms_error(q, q_ref, rest),
                ref_disp=float(np.sqrt(np.mean(np.sum((q_ref - rest) ** 2, axis=1)))))
     return out
 
@@ -122,7 +128,8 @@ def _rows(m) -> list:
     c = m["counters"]
     first_rtf = m["first"] / m["first_wall"]
     without = m["first"] / max(m["first_wall"] - m["first_factor_s"], 1e-9)
-    return [("real-time factor over the whole run", f"**{fmt(m['T'] / m['wall'])}×** ({fmt(m['wall'])} s wall "
+    stopped = [("stopped early", f"at t = {m['T']:.2f} s: {m['failed']}")] if m["failed"] else []
+    return stopped + [("real-time factor over the whole run", f"**{fmt(m['T'] / m['wall'])}×** ({fmt(m['wall'])} s wall "
              f"for {m['T']:g} s)"),
             ("steps / rejected", f"{m['steps']} / {m['rejections']}"),
             ("factorizations / Jacobian refreshes / Newton iterations / solves",
@@ -133,7 +140,8 @@ def _rows(m) -> list:
              f"{m['first_factorizations']} factorizations = {fmt(m['first_factor_s'])} s; without them "
              f"{fmt(without)}×)"),
             (f"first {m['first']:g} s: RMS position error against the reference",
-             f"**{fmt(100 * m['error'])} %** of its {fmt(1e3 * m['ref_disp'])} mm RMS displacement"),
+             f"**{fmt(100 * m['error'])} %** of its {fmt(1e3 * m['ref_disp'])} mm RMS displacement"
+             if m["error"] is not None else f"— (stopped early: {m['first_failed'] or m['ref_failed']})"),
             (f"reference (dt {m['ref_dt']:g} s, {m['ref_options']})", f"{fmt(m['ref_wall'])} s wall")]
 
 
