@@ -243,6 +243,11 @@ def scene_fields(scene) -> dict:
     return rest_fields(topo, scene.geometry)
 
 
+def pattern_fields(scene, size: Optional[int] = None) -> dict:
+    """Rest-state fields of an n x n plain jersey in the scene's geometry, or of the scene's own pattern (size None)."""
+    return jersey_fields(size, scene.geometry) if size else scene_fields(scene)
+
+
 def scene_with(scene, integrator: Optional[dict] = None, drop: Iterable[str] = (), add: Iterable = ()):
     """A copy of `scene` with integrator keys overridden (options the engine does not know are dropped, so a
     renamed option never breaks a bench), effects left out by name and effects (name, params) appended."""

@@ -70,7 +70,7 @@ def run(args, argv) -> int:
     results = {}
     for name in names:
         scene = load_scene(name)
-        fields = common.jersey_fields(size, scene.geometry) if size else common.scene_fields(scene)
+        fields = common.pattern_fields(scene, size)
         rep.progress(f"{name}:"
                      + (f" ({size}x{size} jersey in place of its pattern)" if size else ""))
         full = measure(scene, fields, steps, budget_s, rep.progress, "all effects")

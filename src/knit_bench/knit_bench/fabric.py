@@ -49,7 +49,7 @@ def tensile(direction: str, sliding: bool, friction: float, max_strain: float, s
             p.update(select="left_column")
         effects.append(dataclasses.replace(e, params=p))
     scene = dataclasses.replace(scene, effects=tuple(effects))
-    fields = common.jersey_fields(size, scene.geometry) if size else common.scene_fields(scene)
+    fields = common.pattern_fields(scene, size)
     out = {"strain": [0.0], "fw": [0.0], "note": "", "rejections": 0, "rebinds": 0}
     t0 = time.perf_counter()
     r = common.runner(scene, fields)

@@ -22,7 +22,7 @@ def kkt(scene_name, drop, size):
     from knit_sim.effects import StepContext
     from knit_sim.scene import load_scene
     scene = load_scene(scene_name)
-    fields = common.jersey_fields(size, scene.geometry) if size else common.scene_fields(scene)
+    fields = common.pattern_fields(scene, size)
     r = common.runner(common.scene_with(scene, drop=[drop] if drop else ()), fields)
     m = r.model
     q = m.disc.rest_q

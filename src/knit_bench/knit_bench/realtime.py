@@ -40,10 +40,6 @@ def _scene(name, T=None, dt=None, integrator=None):
     return parse_scene(yaml.safe_dump(doc))
 
 
-def _fields(scene, size):
-    return common.jersey_fields(size, scene.geometry) if size else common.scene_fields(scene)
-
-
 def _run(scene, fields, T, chunk, progress, label):
     """Run `scene` for T s in chunks of whole steps, with progress; (runner, build s, wall s, why it stopped
     early or "")."""
@@ -72,7 +68,7 @@ def _run(scene, fields, T, chunk, progress, label):
 def measure(scene_name, size, T, first, ref_dt, progress) -> dict:
     """All figures of one engine (the one importable here)."""
     scene = _scene(scene_name, T=max(T, first))
-    fields = _fields(scene, size)
+    fields = common.pattern_fields(scene, size)
     r, build, wall, failed = _run(scene, fields, T, 10.0, progress, f"{T:g} s run")
     c = common.counters(r.sim)
     rest = r.model.disc.rest_q
