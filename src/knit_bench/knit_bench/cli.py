@@ -1,5 +1,7 @@
-"""`knit bench accuracy|perf|effects|fabric|latency [--quick] [--out DIR]`: writes DIR/<name>.md and DIR/<name>_*.png
-(default docs/bench), each stamped with the machine and the exact command; progress on the terminal."""
+"""`knit bench SUBCOMMAND [--quick] [--out DIR] [options]`: the measurements behind every figure the README quotes.
+Each writes DIR/<name>.md (and DIR/<name>_*.png where a plot helps; default DIR docs/bench), stamped with the
+machine and the exact command; progress on the terminal. --quick: seconds-long sizes (what the tests run).
+`hosts` needs root (network namespaces): `sudo tools/run.sh knit bench hosts`."""
 from __future__ import annotations
 
 import argparse
@@ -12,6 +14,14 @@ SUBCOMMANDS = {
     "effects": "each effect's share of step time on every shipped scene, and the speed-up from leaving it out",
     "fabric": "jersey tensile tests (course, wale; sliding off and on) against measured force per width",
     "latency": "pattern save -> topology -> rest state -> first yarn state, distribution over repeated edits",
+    "realtime": "a shipped scene in process for T s: real-time factor, steps, factorizations; error of its first "
+                "second against a converged run; optionally the same on a baseline checkout's engine",
+    "linalg": "sparse direct solvers on the engine's own step matrix: factorization and solve time, residual",
+    "rest": "every named tying's rest state: size, closest unbound approach, interlocks realised, build time",
+    "knitout": "a generated knitout program (80 x 125): import, rest state, first simulated seconds; budget refusals",
+    "machine": "a job streamed through the virtual machine into the twin against parsing it at once; AYAB decoding",
+    "limits": "oversized inputs against the nodes' budgets: time to the ERROR on /knit/status, the node's peak memory",
+    "hosts": "yarn states between two network namespaces (root): delivery, throughput, latency per link and QoS",
 }
 
 
