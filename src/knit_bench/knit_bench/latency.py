@@ -1,6 +1,6 @@
 """knit bench latency: pattern file save -> new topology -> new rest state -> first yarn state of the new
 pattern, through the live graph (pattern, rest_state and sim nodes as their own processes, `knit up --only`),
-as a distribution over repeated edits (the method of bench/bench_edit_latency.py).
+as a distribution over repeated edits.
 
 Baseline in the same run: the same work in process, per edit -- parse, rest state, model build, first step --
 so the graph's figures are also given as ratios to the libraries' own time.
