@@ -1,6 +1,8 @@
 """knit bench latency: pattern file save -> new topology -> new rest state -> first yarn state of the new
 pattern, through the live graph (pattern, rest_state and sim nodes as their own processes, `knit up --only`),
-as a distribution over repeated edits.
+as a distribution over repeated edits. `--spacing` waits that long after each edit's first yarn state before
+saving the next: 0 saves it at once, so it lands on the previous model's first factorization; a few seconds
+gives the case of a designer editing a fabric that is already streaming.
 
 Baseline in the same run: the same work in process, per edit -- parse, rest state, model build, first step --
 so the graph's figures are also given as ratios to the libraries' own time.
@@ -41,8 +43,8 @@ def in_process(scene, text):
     return t1 - t0, t2 - t1, t3 - t2, t4 - t3
 
 
-def graph(scene_path, pattern, texts, timeout, progress):
-    """Latencies (s) per stage and edit through the real nodes."""
+def graph(scene_path, pattern, texts, timeout, progress, spacings=(0.0,)):
+    """{spacing: latencies (s) per stage and edit} through the real nodes; each spacing gets the edits of texts."""
     from knit_interfaces.msg import RestState, Topology, YarnState
     from knit_ros.qos import LATCHED, REST_STATE, STREAM, TOPOLOGY, YARN_STATE
     from knit_ros.testing import Probe
@@ -53,7 +55,7 @@ def graph(scene_path, pattern, texts, timeout, progress):
     proc = subprocess.Popen([sys.executable, "-m", "knit_cli", "up", scene_path, "--only", "pattern,rest_state,sim"],
                             stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT)
     probe = Probe("knit_bench_latency")
-    stages = {s: [] for s in STAGES}
+    out = {sp: {s: [] for s in STAGES} for sp in spacings}
     try:
         probe.subscribe(Topology, TOPOLOGY, LATCHED)
         probe.subscribe(RestState, REST_STATE, LATCHED)
@@ -66,19 +68,24 @@ def graph(scene_path, pattern, texts, timeout, progress):
             probe.node.create_subscription(types[topic], topic,
                                            lambda m, t=topic: arrival.setdefault((t, gen(t, m)), time.perf_counter()),
                                            LATCHED if topic != YARN_STATE else STREAM)
-        for k in range(1, len(texts)):
+        edits = [sp for sp in spacings for _ in range(1, len(texts))]
+        for i, spacing in enumerate(edits):
+            stages = out[spacing]
+            text = texts[1] if i % 2 == 0 else texts[0]    # texts alternate two sizes: every save is an edit
             g_topo = max(m.generation for m in probe.messages(TOPOLOGY)) + 1
             g_rest = max(m.generation for m in probe.messages(REST_STATE)) + 1
             tmp = pattern + ".tmp"
             with open(tmp, "w") as f:
-                f.write(texts[k])
+                f.write(text)
             t_save = time.perf_counter()
             os.replace(tmp, pattern)               # atomic save, as editors do
-            probe.wait_for(lambda: (YARN_STATE, g_rest) in arrival, timeout, f"yarn state of edit {k}")
+            probe.wait_for(lambda: (YARN_STATE, g_rest) in arrival, timeout, f"yarn state of edit {i + 1}")
             stages["topology"].append(arrival[(TOPOLOGY, g_topo)] - t_save)
             stages["rest_state"].append(arrival[(REST_STATE, g_rest)] - t_save)
             stages["yarn_state"].append(arrival[(YARN_STATE, g_rest)] - t_save)
-            progress(f"edit {k}/{len(texts) - 1}: " + ", ".join(f"{s} {v[-1] * 1e3:.0f} ms" for s, v in stages.items()))
+            progress(f"spacing {spacing:g} s, edit {len(stages['yarn_state'])}/{len(texts) - 1}: "
+                     + ", ".join(f"{s} {v[-1] * 1e3:.0f} ms" for s, v in stages.items()))
+            time.sleep(spacing)                    # the sim streams the new fabric meanwhile
     finally:
         probe.close()
         proc.send_signal(signal.SIGINT)
@@ -87,7 +94,7 @@ def graph(scene_path, pattern, texts, timeout, progress):
         except subprocess.TimeoutExpired:
             proc.kill()
             proc.wait()
-    return stages
+    return out
 
 
 def add_arguments(p):
@@ -95,6 +102,8 @@ def add_arguments(p):
                    "--quick 5)")
     p.add_argument("--edits", type=int, default=None, help="edits (default 20; --quick 3)")
     p.add_argument("--timeout", type=float, default=120.0, help="longest wait for any one message, s")
+    p.add_argument("--spacing", default=None, help="seconds from an edit's first yarn state to the next save, "
+                   "comma separated (default 0,5; --quick 0,1)")
 
 
 def run(args, argv) -> int:
@@ -122,22 +131,26 @@ def run(args, argv) -> int:
         f"{n} {1e3 * v:.0f} ms" for n, v in zip(("topology", "rest state", "model build", "first step"),
                                                np.median(inproc, axis=0))))
     rep.progress(f"graph: knit up {scene_path} --only pattern,rest_state,sim")
-    stages = graph(scene_path, pattern, texts, args.timeout, rep.progress)
+    spacings = [float(x) for x in (args.spacing or ("0,1" if args.quick else "0,5")).split(",")]
+    by_spacing = graph(scene_path, pattern, texts, args.timeout, rep.progress, spacings)
     baseline = float(np.median(inproc.sum(axis=1)))
 
-    fig, axes = common.new_figure(2, 1, width=5.0)
-    ax = axes[0][0]
-    data = [1e3 * np.array(stages[s]) for s in STAGES]
-    ax.boxplot(data, showfliers=True)
-    for i, d in enumerate(data):
-        ax.plot(np.full(len(d), i + 1) + np.random.default_rng(i).uniform(-0.12, 0.12, len(d)), d, ".", ms=4,
-                alpha=0.6)
-    ax.set_xticks(range(1, len(STAGES) + 1), ["new topology", "new rest state", "first yarn state"], fontsize=7)
-    ax.set_ylabel("ms after the pattern file is saved", fontsize=8)
-    ax.set_title(f"live graph, {edits} edits of a {size}x{size} jersey", fontsize=9)
-    ax.grid(True, axis="y", alpha=0.3)
-    ax.tick_params(labelsize=7)
-    ax = axes[0][1]
+    fig, axes = common.new_figure(len(spacings) + 1, 1, width=5.0)
+    for j, (spacing, stages) in enumerate(by_spacing.items()):
+        ax = axes[0][j]
+        data = [1e3 * np.array(stages[s]) for s in STAGES]
+        ax.boxplot(data, showfliers=True)
+        for i, d in enumerate(data):
+            ax.plot(np.full(len(d), i + 1) + np.random.default_rng(i).uniform(-0.12, 0.12, len(d)), d, ".", ms=4,
+                    alpha=0.6)
+        ax.set_xticks(range(1, len(STAGES) + 1), ["new topology", "new rest state", "first yarn state"],
+                      fontsize=7)
+        ax.set_ylabel("ms after the pattern file is saved", fontsize=8)
+        ax.set_title(f"live graph, {edits} edits of a {size}x{size} jersey,\nnext edit {spacing:g} s after "
+                     f"the first yarn state", fontsize=9)
+        ax.grid(True, axis="y", alpha=0.3)
+        ax.tick_params(labelsize=7)
+    ax = axes[0][-1]
     names = ("topology", "rest state", "model build", "first step")
     ax.boxplot([1e3 * inproc[:, i] for i in range(4)])
     ax.set_xticks(range(1, 5), names, fontsize=7)
@@ -146,14 +159,15 @@ def run(args, argv) -> int:
     ax.grid(True, axis="y", alpha=0.3)
     ax.tick_params(labelsize=7)
     rep.add_figure(fig, "edits", "Left: latency from saving the pattern file to the first new topology, rest "
-                   "state and yarn state on the wire (3 node processes). Right: the libraries' time for the same "
-                   "edits in one process.")
+                   "state and yarn state on the wire (3 node processes), for each spacing of the edits. Right: the "
+                   "libraries' time for the same edits in one process.")
 
     def row(name, v):
         v = np.asarray(v)
         return (name, fmt(1e3 * np.median(v)), fmt(1e3 * np.percentile(v, 10)), fmt(1e3 * np.percentile(v, 90)),
                 fmt(1e3 * v.max()), fmt(np.median(v) / baseline))
-    rows = [row(f"save → first new {s}", stages[s]) for s in STAGES]
+    rows = [row(f"spacing {spacing:g} s: save → first new {s}", stages[s])
+            for spacing, stages in by_spacing.items() for s in STAGES]
     rows += [row(f"in process: {n}", inproc[:, i]) for i, n in enumerate(names)]
     rep.section(f"## {edits} edits of a {size}x{size} jersey (hanging_swatch settings)\n\n"
                 f"Baseline: in-process parse + rest state + model build + first step, median "
