@@ -24,3 +24,35 @@ def test_bench_quick_writes_plots_and_table(sub, tmp_path, child_env, ros):
     assert f"Command: `knit bench {sub} --quick --out {out}`" in md
     assert "cores, load average" in md and "| ---" not in md.split("\n")[0]
     assert md.count("|---|") >= 1                          # at least one table
+
+
+def test_frame_errors_at_the_end_and_largest_over_the_frames():
+    import numpy as np
+    from knit_bench.accuracy import frame_errors
+    rest = np.zeros((4, 3))
+    ref = np.zeros((3, 4, 3))
+    ref[:, :, 1] = [[1.0], [2.0], [2.0]]                   # RMS displacement 2 at the last frame
+    run = ref.copy()
+    run[0, :, 1] += 0.5                                     # off by 0.5 at the first frame, by 0.1 at the last
+    run[2, :, 1] += 0.1
+    at_end, largest = frame_errors(run, ref, rest)
+    assert at_end == pytest.approx(0.05) and largest == pytest.approx(0.25)
+    assert all(np.isnan(frame_errors(None, ref, rest)))   # a run that did not finish measures nothing
+
+
+def test_skip_analytic_keeps_the_analytic_part_of_an_earlier_report(tmp_path):
+    from knit_bench.accuracy import KEPT, _kept_analytic
+    md = tmp_path / "accuracy.md"
+    md.write_text("# knit bench accuracy\n\nCommand: `knit bench accuracy`  \nMachine: M, load 1  \nWall time 9 s\n\n"
+                  "![analytic](accuracy_analytic.png)\n\n*A.*\n\n![spatial](accuracy_spatial.png)\n\n*S.*\n\n"
+                  "![jersey](accuracy_jersey.png)\n\n*J.*\n\n## Analytic cases\n\n| a |\n|---|\n\n"
+                  "## Spatial choices (analytic cases, x)\n\n| b |\n|---|\n\n## 10x10 jersey\n\n| old |\n")
+    kept = _kept_analytic(md)
+    assert kept.startswith(KEPT) and "Command: `knit bench accuracy`" in kept and "Machine: M" in kept
+    assert "![analytic](accuracy_analytic.png)\n\n*A.*" in kept and "![spatial]" in kept
+    assert "## Spatial choices" in kept
+    assert "jersey" not in kept                             # the jersey part is measured again
+    md.write_text("# knit bench accuracy\n\nCommand: `knit bench accuracy --skip-analytic`\n\n" + kept
+                  + "\n## 10x10 jersey\n\n| new |\n")
+    assert _kept_analytic(md).strip() == kept.strip()      # kept once, with the stamp of the run that made it
+    assert _kept_analytic(tmp_path / "none.md") == ""

@@ -11,15 +11,19 @@
     Each for every integrator over a sweep of dt and Newton tolerance (the explicit method over fractions of
     its stability limit 2 / omega_max), and for the spatial choices: Gauss points per segment, segments,
     Catmull-Rom tension.
-(b) Jersey swatches (hanging_swatch settings on an n x n plain jersey): RMS position error at time T against
-    a reference run at a fine dt with a tight Newton tolerance, as a fraction of the RMS displacement (the measure of
-    bench/bench_default_scene.py). The reference's own convergence is measured: the same run at dt/2.
+(b) Jersey swatches (hanging_swatch settings on an n x n plain jersey, plus a sudden pull: a load on the bottom
+    course switched on at t = 0, since the swatch at rest barely moves): RMS position error against a reference run
+    at a fine dt with a tight Newton tolerance, as a fraction of the RMS displacement at T, at T and the largest over
+    frames every scene dt of sim time. The reference's own convergence is measured: the same run at dt/2.
     Spatial choices on the jersey (Gauss points, contact on/off) are compared at the same dt and tolerance
     against the finest choice, so the difference is the spatial one.
+    With --skip-analytic the analytic sections of an existing accuracy.md in the output directory are kept.
 Wall times are ratios against the scene's own settings measured in the same run.
 """
 from __future__ import annotations
 
+import dataclasses
+import functools
 import time
 from dataclasses import dataclass, field
 from typing import Optional
@@ -295,8 +299,9 @@ def analytic_spatial(rep, quick, budget_s):
 
 
 # -------------------------------------------------------------------------------------------------- jersey ---
-def jersey_run(scene, fields, T, budget_s, progress, integrator=None, gauss=None, add=(), drop=()):
-    """(q at T, rest q, wall s, steps, rejections, timers, note) of one run of the scene on these fields."""
+def jersey_run(scene, fields, T, budget_s, progress, integrator=None, gauss=None, add=(), drop=(), frame=None):
+    """(q at every frame up to T, rest q, wall s, steps, rejections, build s, note) of one run of the scene on these
+    fields; a frame every `frame` s of sim time (default T / 10), the last at T."""
     sc = common.scene_with(scene, integrator=integrator, add=add, drop=drop)
     note = ""
     t0 = time.perf_counter()
@@ -305,14 +310,15 @@ def jersey_run(scene, fields, T, budget_s, progress, integrator=None, gauss=None
     except Exception as exc:       # e.g. a discretization the engine refuses: a result, not a crash
         return None, None, float("nan"), 0, 0, 0.0, f"{type(exc).__name__}: {str(exc)[-100:]}"
     build = time.perf_counter() - t0
+    frame = frame or T / 10
+    frames = []
     t0 = time.perf_counter()
     last = t0
     try:
         with common.budget(budget_s):
             while r.sim.state.t < T - 1e-9:
-                dt = r.sim.dt
-                chunk = min(dt * max(1, round(0.1 * T / dt)), T - r.sim.state.t)
-                r.advance(chunk)
+                r.advance(min(frame, T - r.sim.state.t))
+                frames.append(r.sim.state.q.copy())
                 if time.perf_counter() - last > 5:
                     last = time.perf_counter()
                     progress(f"    t={r.sim.state.t:.3f}/{T:g} s, {last - t0:.0f} s wall")
@@ -321,12 +327,37 @@ def jersey_run(scene, fields, T, budget_s, progress, integrator=None, gauss=None
     except Exception as exc:
         note = f"{type(exc).__name__}: {str(exc)[:120]}"
     wall = time.perf_counter() - t0
-    return r.sim.state.q.copy(), r.model.disc.rest_q, wall, r.sim.steps, r.sim.rejections, build, note
+    frames = np.array(frames) if frames and not note else None
+    return frames, r.model.disc.rest_q, wall, r.sim.steps, r.sim.rejections, build, note
+
+
+def frame_errors(frames, ref, rest):
+    """(RMS position error at the last frame, largest RMS error over the frames), both as a fraction of the
+    reference's RMS displacement at the last frame (the measure of bench/bench_default_scene.py, per frame); NaN
+    when either run did not finish."""
+    if frames is None or ref is None:
+        return float("nan"), float("nan")
+    disp = max(float(np.sqrt(np.mean(np.sum((ref[-1] - rest) ** 2, axis=1)))), 1e-300)
+    each = np.sqrt(np.mean(np.sum((frames - ref) ** 2, axis=2), axis=1)) / disp
+    return float(each[-1]), float(each.max())
+
+
+# A sudden pull: this load (N) on every control point of the bottom course, switched on at t = 0 (no ramp). At rest
+# the hanging swatch moves about 1 um in 0.5 s, which no setting gets measurably wrong; the pull stretches it by
+# tenths of a mm within the first frame, so the step that meets the jump and the equilibrium it reaches are measured.
+PULL_N = (0.0, -0.01, 0.0)
+
+
+def pulled_swatch():
+    """hanging_swatch with the sudden pull on its bottom course."""
+    from knit_sim.scene import load_scene
+    return common.scene_with(load_scene("hanging_swatch"),
+                             add=[("load", {"select": "bottom_row", "force": list(PULL_N)})])
 
 
 def jersey_sweep(rep, n, quick, budget_s):
-    from knit_sim.scene import load_scene
-    scene = load_scene("hanging_swatch")
+    from knit_sim.rest_input import RestInput
+    scene = pulled_swatch()
     fields = common.jersey_fields(n, scene.geometry)
     T = 0.2 if quick else 0.5
     sdt = float(scene.integrator.get("dt", 0.05))
@@ -335,19 +366,21 @@ def jersey_sweep(rep, n, quick, budget_s):
     stol = float(scene.integrator.get(tname, IntegratorOptions.__dataclass_fields__[tname].default)) if tname else None
     ref_dt = sdt / (2 if quick else 8)
     tight = common.tight_options()
+    # a frame every scene dt: every dt of the sweep and of the references divides it
+    go = functools.partial(jersey_run, scene, fields, T, progress=rep.progress, frame=sdt)
     rep.progress(f"jersey {n}x{n}: reference {scene.integrator.get('name')} dt={ref_dt:g} s, {tight}, T={T:g} s")
-    q_ref, rest, wall_ref, *_ , note_ref = jersey_run(scene, fields, T, 4 * budget_s, rep.progress,
-                                                      {"dt": ref_dt, **tight})
+    ref, rest, wall_ref, _, rej_ref, _, note_ref = go(4 * budget_s, integrator={"dt": ref_dt, **tight})
     rep.progress(f"jersey {n}x{n}: reference check at dt={ref_dt / 2:g} s")
-    q_ref2, _, wall_ref2, *_, note_ref2 = jersey_run(scene, fields, T, 8 * budget_s, rep.progress,
-                                                     {"dt": ref_dt / 2, **tight})
-    disp = float(np.sqrt(np.mean(np.sum((q_ref2 - rest) ** 2, axis=1))))
-    ref_conv = common.rms_error(q_ref, q_ref2, rest) if not (note_ref or note_ref2) else float("nan")
+    ref2, _, wall_ref2, _, rej_ref2, _, note_ref2 = go(8 * budget_s, integrator={"dt": ref_dt / 2, **tight})
+    disp = float(np.sqrt(np.mean(np.sum((ref2[-1] - rest) ** 2, axis=1)))) if ref2 is not None else float("nan")
+    ref_conv, ref_conv_max = frame_errors(ref, ref2, rest)
+    pull = RestInput.from_fields(fields).select("bottom_row").size
     info = {"n": n, "dofs": 3 * rest.shape[0], "T": T, "ref_dt": ref_dt, "ref_wall": wall_ref,
-            "ref_conv": ref_conv, "disp": disp, "note": note_ref or note_ref2, "scene_dt": sdt, "scene_tol": stol,
+            "ref_conv": ref_conv, "ref_conv_max": ref_conv_max, "ref_rejections": (rej_ref, rej_ref2), "disp": disp,
+            "note": note_ref or note_ref2, "scene_dt": sdt, "scene_tol": stol, "pull_points": pull,
             "scene_integrator": scene.integrator.get("name"), "tight": tight}
-    rep.progress(f"jersey {n}x{n}: reference moves {100 * ref_conv:.3g} % of the RMS displacement "
-                 f"({disp * 1e3:.3g} mm) when dt halves")
+    rep.progress(f"jersey {n}x{n}: reference moves {fmt(ref_conv)} (at T) / {fmt(ref_conv_max)} (largest over the "
+                 f"frames) of the RMS displacement ({disp * 1e3:.3g} mm) when dt halves")
     runs = []
     dts = (sdt, sdt / 2) if quick else (sdt, sdt / 2, sdt / 4)
     tols = (stol,) if quick else tsweep
@@ -355,16 +388,19 @@ def jersey_sweep(rep, n, quick, budget_s):
     for integ in integs:
         for tol in tols:
             for dt in dts:
-                q, _, wall, steps, rej, _, note = jersey_run(scene, fields, T, budget_s, rep.progress,
-                                                             {"name": integ, "dt": dt, **({tname: tol} if tname else {})})
-                valid = not note and not note_ref          # an unfinished reference measures nothing
-                r = Run(f"jersey{n}", integ, dt, tol, error=common.rms_error(q, q_ref, rest) if valid else
-                        float("nan"), wall=wall, steps=steps, rejections=rej,
-                        note=note or ("" if not note_ref else "reference unfinished: error not measured"))
+                frames, _, wall, steps, rej, _, note = go(budget_s, integrator={"name": integ, "dt": dt,
+                                                                                 **({tname: tol} if tname else {})})
+                err, err_max = frame_errors(frames, ref, rest)
+                if note_ref:                                    # an unfinished reference measures nothing
+                    note = note or "reference unfinished: error not measured"
+                elif err_max > 1:
+                    note = f"diverged: RMS error {err_max:.3g} x the displacement"
+                r = Run(f"jersey{n}", integ, dt, tol, error=err, wall=wall, steps=steps, rejections=rej, note=note)
+                r.extra["max_error"] = err_max
                 r.extra["default"] = (integ == scene.integrator.get("name") and dt == sdt and tol == stol)
                 runs.append(r)
-                rep.progress(f"jersey {n}x{n} {integ:17s} dt={dt:g} tol={tol:g}: error {fmt(r.error)} in "
-                             f"{wall:.2f} s, {rej} rejected {note}")
+                rep.progress(f"jersey {n}x{n} {integ:17s} dt={dt:g} tol={tol:g}: error {fmt(err)} at T, "
+                             f"{fmt(err_max)} largest, in {wall:.2f} s, {rej} rejected {note}")
     # explicit: its stability limit on this swatch, and how far it gets within the budget
     from knit_sim import step as _step  # noqa: F401  (public API: the same step the sweep uses)
     try:
@@ -420,14 +456,14 @@ def jersey_spatial(rep, scene, fields, T, n, quick, budget_s):
     for g in gs:
         q, rest, wall, steps, rej, _, note = res[g]
         qf = res[finest][0]
-        err = common.rms_error(q, qf, rest) if not (note or res[finest][6]) else float("nan")
+        err = frame_errors(q, qf, rest)[0]
         wall = wall if np.isfinite(wall) else 0.0
         runs.append(Run(f"jersey{n}", str(scene.integrator.get("name")), float(scene.integrator["dt"]), tsweep[-1],
                         f"gauss={g}", err, wall, steps, rej, note))
     k = 1e4
     on = jersey_run(scene, fields, T, budget_s, rep.progress, integ, add=[("contact", {"stiffness": k})])
     off = res[4] if 4 in res else res[finest]
-    err = common.rms_error(off[0], on[0], on[1]) if not (on[6] or off[6]) else float("nan")
+    err = frame_errors(off[0], on[0], on[1])[0]
     runs.append(Run(f"jersey{n}", str(scene.integrator.get("name")), float(scene.integrator["dt"]), tsweep[-1],
                     "contact off (vs on)", err, off[2], off[3], off[4], off[6]))
     runs.append(Run(f"jersey{n}", str(scene.integrator.get("name")), float(scene.integrator["dt"]), tsweep[-1],
@@ -482,7 +518,7 @@ def add_arguments(p):
     p.add_argument("--sizes", default=None, help="jersey sizes n (n x n), comma separated (default 10,20; "
                    "--quick: 3)")
     p.add_argument("--budget", type=float, default=None, help="wall-time budget per run, s (default 120; "
-                   "--quick 10)")
+                   "--quick 5)")
     p.add_argument("--skip-analytic", action="store_true")
     p.add_argument("--skip-jersey", action="store_true")
 
@@ -490,7 +526,7 @@ def add_arguments(p):
 def run(args, argv) -> int:
     quick = args.quick
     rep = common.Report("accuracy", args.out, argv)
-    budget_s = args.budget or (1.5 if quick else 120.0)
+    budget_s = args.budget or (5.0 if quick else 120.0)
     sizes = [int(s) for s in (args.sizes or ("3" if quick else "10,20")).split(",")]
     figs_ok = []
     if not args.skip_analytic:
@@ -532,45 +568,84 @@ def run(args, argv) -> int:
             ["case", "choice", "error", "wall (s)", "note"],
             [(r.case, r.variant, fmt(r.error), f"{r.wall:.3f}", r.note[:80]) for r in spatial]))
         figs_ok.append("analytic")
+    elif (kept := _kept_analytic(rep.out / "accuracy.md")):
+        rep.section(kept)
     if not args.skip_jersey:
-        fig, axes = common.new_figure(len(sizes), 1, width=5.2)
-        for ax, n in zip(axes[0], sizes):
+        fig, axes = common.new_figure(len(sizes), 2, width=5.2)
+        for col, n in enumerate(sizes):
             runs, info, ctx = jersey_sweep(rep, n, quick, budget_s)
             spatial = jersey_spatial(rep, *ctx, n, quick, budget_s)
-            _wp_axes(ax, runs, f"{n}x{n} jersey ({info['dofs']} DoFs), T = {info['T']:g} s",
-                     ylabel="RMS position error / RMS displacement")
-            base = next((r for r in runs if r.extra.get("default")), None)
-            ex = info.get("explicit")
-            exp_line = (f"- symplectic Euler: stability limit 2/omega_max = {ex[0]:.3g} s (power iteration); "
-                        f"reached t = {ex[1]:.3g} s of {info['T']:g} s in {ex[2]:.1f} s wall ({ex[3]} steps)"
-                        + (f"; stopped by {info['explicit_note']}" if info.get("explicit_note") else "")
-                        if ex else f"- symplectic Euler: {info.get('explicit_note', 'not run')}")
-            pareto = _pareto([r for r in runs if r.ok])
-            rows = [(r.integrator, fmt(r.dt), fmt(r.tol), fmt(r.error), f"{r.wall:.2f}",
-                     fmt(r.wall / base.wall) if base and base.wall > 0 else "—", r.steps, r.rejections,
-                     ("**default** " if r.extra.get("default") else "") + ("pareto " if r in pareto else "")
-                     + r.note[:70]) for r in runs]
-            rep.section(
-                f"## {n}x{n} jersey, hanging_swatch settings, T = {info['T']:g} s ({info['dofs']} DoFs)\n\n"
-                f"- reference: {info['scene_integrator']} dt = {info['ref_dt']:g} s, {info['tight']} "
-                f"({info['ref_wall']:.1f} s wall); converged: the same run at dt/2 differs by "
-                f"{100 * info['ref_conv']:.3g} % of the RMS displacement ({info['disp'] * 1e3:.3g} mm)"
-                f"{' — ' + info['note'] if info['note'] else ''}\n{exp_line}\n"
-                f"- wall ratio: against the scene's own settings ({info['scene_integrator']}, dt "
-                f"{info['scene_dt']:g} s, tol {info['scene_tol']:g} m) in this run; `pareto` = no other run is "
-                f"both faster and more accurate\n\n" + rep.table(
-                    ["integrator", "dt (s)", "Newton tol (m)", "error", "wall (s)", "× default wall", "steps",
-                     "rejected", "note"], rows)
-                + "\nSpatial choices at the scene's dt, the sweep's tightest tolerance (error = difference to the finest choice; "
-                  "for contact: between off and on):\n\n" + rep.table(
-                    ["choice", "difference", "wall (s)", "× default wall", "rejected", "note"],
-                    [(r.variant, fmt(r.error), f"{r.wall:.2f}",
-                      fmt(r.wall / base.wall) if base and base.wall > 0 else "—", r.rejections, r.note[:70])
-                     for r in spatial]))
-        rep.add_figure(fig, "jersey", "Work-precision on the jersey swatches: RMS position error at T against a "
-                       "converged reference, over the wall time of the run; the star is the scene's own setting.")
+            title = f"{n}x{n} jersey ({info['dofs']} DoFs), pull {-PULL_N[1]:g} N x {info['pull_points']} points"
+            _wp_axes(axes[0][col], runs, f"{title}\nerror at T = {info['T']:g} s", ylabel="RMS error at T / RMS displ.")
+            _wp_axes(axes[1][col], [dataclasses.replace(r, error=r.extra["max_error"]) for r in runs],
+                     f"{title}\nlargest error over the {info['scene_dt']:g} s frames",
+                     ylabel="largest RMS error / RMS displ.")
+            rep.section(_jersey_section(rep, n, runs, spatial, info))
+        fig.tight_layout(rect=(0, 0.03, 1, 1))             # room for the stamp at the bottom
+        rep.add_figure(fig, "jersey", "Work-precision on the jersey swatches under a sudden pull on the bottom "
+                       "course: RMS position error against a converged reference over the wall time of the run, at T "
+                       "(top) and the largest over the frames (bottom, every scene dt of sim time); the star is the "
+                       "scene's own setting.")
     rep.finish()
     return 0
+
+
+KEPT = "## Analytic part, kept from an earlier run (this run had --skip-analytic)"
+ANALYTIC_HEADINGS = (KEPT, "## Analytic cases", "## Spatial choices (analytic")
+
+
+def _kept_analytic(md_path):
+    """The analytic sections (and their figures) of an earlier accuracy.md, stamped with that run, for a run with
+    --skip-analytic that writes the same file: the jersey part is re-measured, the analytic part is kept."""
+    try:
+        old = md_path.read_text()
+    except OSError:
+        return ""
+    head = old.split("\n## ", 1)[0]
+    stamp = [ln.rstrip() for ln in head.splitlines() if ln.startswith(("Command:", "Machine:"))]
+    blocks = head.split("\n\n")
+    figs = [blk + ("\n\n" + nxt if nxt.startswith("*") else "")          # a figure and its caption
+            for blk, nxt in zip(blocks, blocks[1:] + [""]) if blk.startswith(("![analytic]", "![spatial]"))]
+    parts = ["## " + p for p in old.split("\n## ")[1:] if ("## " + p).startswith(ANALYTIC_HEADINGS)]
+    if not parts or parts[0].startswith(KEPT):        # nothing to keep, or kept once already with its stamp
+        return "\n".join(parts)
+    return KEPT + "\n\n" + "  \n".join(stamp) + "\n\n" + "\n\n".join(figs) + "\n\n" + "\n".join(parts)
+
+
+def _jersey_section(rep, n, runs, spatial, info):
+    base = next((r for r in runs if r.extra.get("default")), None)
+    ratio = lambda r: fmt(r.wall / base.wall) if base and base.wall > 0 else "—"  # noqa: E731
+    ex = info.get("explicit")
+    exp_line = (f"- symplectic Euler: stability limit 2/omega_max = {ex[0]:.3g} s (power iteration); "
+                f"reached t = {ex[1]:.3g} s of {info['T']:g} s in {ex[2]:.1f} s wall ({ex[3]} steps)"
+                + (f"; stopped by {info['explicit_note']}" if info.get("explicit_note") else "")
+                if ex else f"- symplectic Euler: {info.get('explicit_note', 'not run')}")
+    pareto = _pareto([r for r in runs if r.ok])
+    rows = [(r.integrator, fmt(r.dt), fmt(r.tol), fmt(r.error), fmt(r.extra["max_error"]), f"{r.wall:.2f}", ratio(r),
+             r.steps, r.rejections, ("**default** " if r.extra.get("default") else "")
+             + ("pareto " if r in pareto else "") + r.note[:70]) for r in runs]
+    return (
+        f"## {n}x{n} jersey, hanging_swatch settings and a sudden pull, T = {info['T']:g} s ({info['dofs']} DoFs)\n\n"
+        f"- the case: the scene as shipped (gravity ramped over 0.1 s, top course pinned) plus a load of "
+        f"{list(PULL_N)} N on each of the {info['pull_points']} control points of the bottom course, switched on at "
+        f"t = 0; RMS displacement at T {info['disp'] * 1e3:.3g} mm (the at-rest swatch of earlier runs moved 0.3 um "
+        f"(10x10) and 1.2 um (20x20) RMS in 0.5 s, which no implicit setting got measurably wrong)\n"
+        f"- reference: {info['scene_integrator']} dt = {info['ref_dt']:g} s, {info['tight']} "
+        f"({info['ref_wall']:.1f} s wall, rejected steps {info['ref_rejections'][0]}, at dt/2 "
+        f"{info['ref_rejections'][1]}); converged: the same run at dt/2 differs by {fmt(info['ref_conv'])} of the RMS "
+        f"displacement at T and by {fmt(info['ref_conv_max'])} at most over the frames"
+        f"{' — ' + info['note'] if info['note'] else ''}\n{exp_line}\n"
+        f"- error: RMS position error against the reference as a fraction of the RMS displacement at T; `at T` and "
+        f"`largest` over the frames (every {info['scene_dt']:g} s of sim time); wall ratio against the scene's own "
+        f"settings ({info['scene_integrator']}, dt {info['scene_dt']:g} s, tol {tol_label(info['scene_tol'])}) in "
+        f"this run; `pareto` (on the error at T) = no other run is both faster and more accurate\n\n"
+        + rep.table(["integrator", "dt (s)", "Newton tol", "error at T", "largest error", "wall (s)",
+                     "× default wall", "steps", "rejected", "note"], rows)
+        + "\nSpatial choices at the scene's dt, the sweep's tightest tolerance (error at T = difference to the finest "
+          "choice; for contact: between off and on):\n\n"
+        + rep.table(["choice", "difference", "wall (s)", "× default wall", "rejected", "note"],
+                    [(r.variant, fmt(r.error), f"{r.wall:.2f}", ratio(r), r.rejections, r.note[:70])
+                     for r in spatial]))
 
 
 def _pareto(runs):

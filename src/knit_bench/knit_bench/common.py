@@ -266,13 +266,6 @@ def runner(scene, fields: dict, gauss: Optional[int] = None):
     return r
 
 
-def rms_error(q: np.ndarray, q_ref: np.ndarray, rest: np.ndarray) -> float:
-    """RMS |q - q_ref| over control points as a fraction of the RMS displacement |q_ref - rest|
-    (the measure of bench/bench_default_scene.py)."""
-    disp = np.sqrt(np.mean(np.sum((q_ref - rest) ** 2, axis=1)))
-    return float(np.sqrt(np.mean(np.sum((q - q_ref) ** 2, axis=1))) / max(disp, 1e-300))
-
-
 def fmt(x, digits: int = 3) -> str:
     if x is None or (isinstance(x, float) and not np.isfinite(x)):
         return "—"
