@@ -65,13 +65,22 @@ def add_arguments(p):
     p.add_argument("--points", type=int, default=None, help="control points of the oversized message "
                    "(default 10,000,000 = 240 MB; --quick 600,000, over the control-point budgets)")
     p.add_argument("--timeout", type=float, default=120.0, help="longest wait for a node or its verdict, s")
+    p.add_argument("--fastdds-profile", default="", help="Fast DDS XML profile for this process and the nodes "
+                   "(FASTRTPS_DEFAULT_PROFILES_FILE), e.g. docs/fastdds-large-shm.xml; the output is then "
+                   "limits-<profile name>.md")
 
 
 def run(args, argv) -> int:
     os.environ.setdefault("ROS_DOMAIN_ID", str(150 + os.getpid() % 50))
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     n = args.points or (600_000 if args.quick else 10_000_000)
-    rep = common.Report("limits", args.out, argv)
+    name = "limits"
+    if args.fastdds_profile:  # before this process's first participant: the publisher's segment size counts too
+        if not os.path.isfile(args.fastdds_profile):
+            raise SystemExit(f"knit bench limits: no Fast DDS profile at {args.fastdds_profile}")
+        os.environ["FASTRTPS_DEFAULT_PROFILES_FILE"] = os.path.abspath(args.fastdds_profile)
+        name = f"limits-{os.path.splitext(os.path.basename(args.fastdds_profile))[0]}"
+    rep = common.Report(name, args.out, argv)
     rows = []
     for module, name, kind, extra in CASES:
         rep.progress(f"{name}: a {n:,}-point {kind}")

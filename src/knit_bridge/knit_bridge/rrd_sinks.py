@@ -11,7 +11,7 @@ viewer modes
 Split .rrd: a FileSink holds an index entry for everything it has written until its footer is written, so one
 endless file grows the bridge's memory without bound (about 300 MB in the 1-hour soak). With ``max_size``
 (bytes) or ``max_duration`` (s of wall time) set, ``maybe_split()`` closes the current file and continues in
-``<stem>_1.rrd``, ``<stem>_2.rrd``, ... (the same recording: ``rerun <stem>*.rrd`` opens them as one).
+``<stem>_1.rrd``, ``<stem>_2.rrd``, ... (the same recording: ``rerun <stem>*.rrd`` opens them as one; the blueprint is in the first).
 
 Ports: a port something else listens on (another graph's viewer) is a PortError, never a connection to that
 viewer; port 0 picks a free one. The viewer runs in its own process group (a Ctrl-C to the graph reaches the
@@ -130,14 +130,16 @@ class Sinks:
                 self.urls = [url]
         if self.rrd_path:
             Path(self.rrd_path).parent.mkdir(parents=True, exist_ok=True)
-        self._set_sinks()
+        self._set_sinks(with_blueprint=True)
 
-    def _set_sinks(self) -> None:
+    def _set_sinks(self, with_blueprint: bool) -> None:
         sinks = ([rr.FileSink(str(self.parts[-1]))] if self.parts else []) + ([rr.GrpcSink(self._url)]
                                                                                if self._url else [])
         self._part_started = time.monotonic()
-        if sinks:
+        if sinks and with_blueprint:
             self.rec.set_sinks(*sinks, default_blueprint=rrd_build.blueprint())
+        elif sinks:  # each blueprint sent stays in the SDK (~0.9 MB, measured): later parts use the first's
+            self.rec.set_sinks(*sinks)
         else:
             self.rec.set_sinks()  # drop everything (no buffering in memory)
 
@@ -155,7 +157,7 @@ class Sinks:
             self.rec.flush(timeout_sec=10.0)
         except Exception:  # noqa: BLE001 - a lagging viewer must not stop the split (as in close())
             pass
-        self._set_sinks()   # the old FileSink is dropped: its footer is written and its index freed
+        self._set_sinks(with_blueprint=False)  # the old FileSink is dropped: its footer written, its index freed
         return self.parts[-1]
 
     def _start_viewer(self, memory_limit: str, start_timeout: float, log) -> None:
