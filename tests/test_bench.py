@@ -12,7 +12,7 @@ from knit_ros import netlab
 SUBCOMMANDS = {"accuracy": ["accuracy_analytic.png", "accuracy_spatial.png", "accuracy_jersey.png"],
                "perf": ["perf_scaling.png"], "fabric": ["fabric_tensile.png"], "effects": ["effects_share.png"],
                "latency": ["latency_edits.png"], "realtime": [], "linalg": [], "rest": [], "knitout": [],
-               "machine": [], "limits": [], "hosts": []}
+               "machine": [], "bridge": [], "limits": [], "hosts": []}
 
 
 @pytest.mark.parametrize("sub", sorted(SUBCOMMANDS))

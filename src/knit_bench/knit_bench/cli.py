@@ -20,6 +20,8 @@ SUBCOMMANDS = {
     "rest": "every named tying's rest state: size, closest unbound approach, interlocks realised, build time",
     "knitout": "a generated knitout program (80 x 125): import, rest state, first simulated seconds; budget refusals",
     "machine": "a job streamed through the virtual machine into the twin against parsing it at once; AYAB decoding",
+    "bridge": "the rerun bridge per yarn state (20 yarns x 163 points): logging, (de)serialization, bag2rrd; its "
+              "memory growth logging into one .rrd against a split one",
     "limits": "oversized inputs against the nodes' budgets: time to the ERROR on /knit/status, the node's peak memory",
     "hosts": "yarn states between two network namespaces (root): delivery, throughput, latency per link and QoS",
 }
