@@ -123,8 +123,8 @@ def run(args, argv) -> int:
     t0 = time.perf_counter()
     for b in data:
         deserialize_message(b, YarnState)
-    rows.append((f"deserialize YarnState ({len(data[0]) / 1e3:.0f} kB)", f"{(time.perf_counter() - t0) / n * 1e3:.2f} ms",
-                 ""))
+    rows.append((f"deserialize YarnState ({len(data[0]) / 1e3:.0f} kB)",
+                 f"{(time.perf_counter() - t0) / n * 1e3:.2f} ms", ""))
     w = BagWriter(tmp / "bag")
     w.add_topic("/knit/yarn_state", "knit_interfaces/msg/YarnState", [bagformat.qos_dict()])
     t0 = time.perf_counter()
