@@ -1,6 +1,9 @@
 """knit bench machine: a job streamed through the virtual machine into the twin (a topology per row) against
 parsing the same pattern at once (the baseline, measured in the same run), and the AYAB codec's frame rate
-(best of --repeat runs each)."""
+(best of --repeat runs each). Then the `follow_machine` scene in one process: after each row the twin's fabric
+gets a new rest state and a new model (what the rest_state and sim nodes do under `knit up follow_machine`), and
+the sim simulates that row's pass (row_time of simulated time): per row, the rebuild's cost and the real-time
+factor."""
 from __future__ import annotations
 
 import time
@@ -32,11 +35,53 @@ def stream(program):
     return n, twin
 
 
+def follow(rows: int, progress):
+    """[(row, loops, rest state s, model build s, wall s for the row's row_time of simulation, rejected)]."""
+    import knit_geometry as kg
+    import knit_topology as kt
+    from knit_machine import program as P
+    from knit_machine.growth import Twin
+    from knit_machine.virtual import build_job
+    from knit_sim.errors import KnitSimError
+    from knit_sim.runner import SimRunner
+    from knit_sim.scene import SceneError, load_scene
+    scene = load_scene("follow_machine")
+    job = {k: v for k, v in scene.machine.items() if k in ("carriage_speed", "row_time")}
+    vm, _, _ = build_job(P.from_alphabet(kt.named_text(scene.pattern["tying"])), **job)
+    twin, runner, out = Twin(), SimRunner(scene), []
+    twin.feed_all(vm.start_events())
+    params = kg.GeometryParams(**scene.geometry)
+    while not vm.done and len(out) < rows:
+        done = twin.rows_done
+        twin.feed_all(vm.advance(0.05))
+        if twin.rows_done == done:
+            continue
+        t0 = time.perf_counter()
+        fields = kg.to_fields(kg.build_rest_state(twin.topology, params))
+        t1 = time.perf_counter()
+        try:
+            runner.load_rest(fields)
+        except (SceneError, KnitSimError, ValueError) as exc:   # as the sim node: refused, the last model stays
+            out.append((twin.rows_done, len(twin.topology.loops), t1 - t0, None, None, str(exc).rsplit(": ", 1)[-1]))
+            progress(f"follow_machine row {twin.rows_done}: model refused ({out[-1][5]})")
+            continue
+        t2 = time.perf_counter()
+        rejected = runner.sim.rejections
+        runner.advance(float(job["row_time"]))
+        out.append((twin.rows_done, len(twin.topology.loops), t1 - t0, t2 - t1, time.perf_counter() - t2,
+                    runner.sim.rejections - rejected))
+        progress(f"follow_machine row {out[-1][0]}: {out[-1][1]} loops, rest state {1e3 * out[-1][2]:.0f} ms, "
+                 f"model {1e3 * out[-1][3]:.0f} ms, {job['row_time']:g} s simulated in {out[-1][4]:.2f} s")
+    return out, float(job["row_time"])
+
+
 def add_arguments(p):
     p.add_argument("--tying", default="jersey20", help="named tying (default jersey20)")
     p.add_argument("--repeat", type=int, default=None, help="runs of each, the best counts (default 3; --quick 1)")
     p.add_argument("--frames", type=int, default=None, help="AYAB indState frames decoded (default 2000; "
                    "--quick 200)")
+    p.add_argument("--follow", type=int, default=None, help="rows of the follow_machine scene simulated in process "
+                   "(default 20; --quick 2; 0 = none)")
 
 
 def run(args, argv) -> int:
@@ -64,5 +109,16 @@ def run(args, argv) -> int:
              f"~{BAUD // 10 // 12:,} per second at {BAUD} baud)", "")]
     rep.section(f"## {args.tying}: {len(topo.rows)} rows, {len(topo.loops)} loops (best of {repeat})\n\n" +
                 rep.table(["what", "time", "× the parse"], rows))
+    n_follow = (2 if args.quick else 20) if args.follow is None else args.follow
+    if n_follow:
+        per_row, row_time = follow(n_follow, rep.progress)
+        fmt = common.fmt
+        rep.section(f"## follow_machine in one process: {len(per_row)} rows, {row_time:g} s of simulation per row"
+                    f"\n\nAfter each row: a rest state of the twin's fabric, a model (the first factorization "
+                    f"comes with the row's first step), then the row's pass simulated.\n\n" + rep.table(
+                        ["row", "loops", "rest state (ms)", "model build (ms)",
+                         f"wall for {row_time:g} s simulated (s)", "real-time factor", "rejected steps"],
+                        [(r, n, fmt(1e3 * a), fmt(1e3 * b), fmt(c), fmt(row_time / c), k) if b is not None else
+                         (r, n, fmt(1e3 * a), f"refused: {k}", "—", "—", "—") for r, n, a, b, c, k in per_row]))
     rep.finish()
     return 0
