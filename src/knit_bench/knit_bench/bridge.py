@@ -8,6 +8,7 @@ frame differs; a pool of --pool distinct frames is cycled with increasing simula
 from __future__ import annotations
 
 import dataclasses
+import shutil
 import tempfile
 import time
 from pathlib import Path
@@ -112,40 +113,43 @@ def run(args, argv) -> int:
     ny = len(pool[0][0].yarns.point_offsets) - 1
     rep.progress(f"{len(pool)} distinct frames of {ny} yarns, {pts} control points")
     tmp = Path(tempfile.mkdtemp(prefix="knit_bench_bridge_"))
-    rows = []
-    for mode in ("yarn", "strain"):
-        dt, *_ = log_frames(rest, pool, n, tmp / f"{mode}.rrd", mode)
-        size = (tmp / f"{mode}.rrd").stat().st_size
-        rep.progress(f"SceneLogger {mode}: {dt / n * 1e3:.2f} ms/frame")
-        rows.append((f"SceneLogger → .rrd FileSink, {mode} colours (YarnState + SimDiagnostics)",
-                     f"{dt / n * 1e3:.2f} ms", f"{size / n / 1e3:.0f} kB in the .rrd"))
-    data = [serialize_message(s) for s, _ in frames(pool, n)]   # each now: frames() reuses the pool's messages
-    t0 = time.perf_counter()
-    for b in data:
-        deserialize_message(b, YarnState)
-    rows.append((f"deserialize YarnState ({len(data[0]) / 1e3:.0f} kB)",
-                 f"{(time.perf_counter() - t0) / n * 1e3:.2f} ms", ""))
-    w = BagWriter(tmp / "bag")
-    w.add_topic("/knit/yarn_state", "knit_interfaces/msg/YarnState", [bagformat.qos_dict()])
-    t0 = time.perf_counter()
-    for i, b in enumerate(data):
-        w.write("/knit/yarn_state", b, 10**9 + i * int(DT * 1e9))
-    w.close()
-    rows.append(("BagWriter", f"{(time.perf_counter() - t0) / n * 1e3:.2f} ms", ""))
-    t0 = time.perf_counter()
-    bag2rrd.convert(tmp / "bag", tmp / "off.rrd")
-    rows.append(("bag2rrd (a bag of those frames → .rrd)", f"{(time.perf_counter() - t0) / n * 1e3:.2f} ms",
-                 f"{n} frames"))
-    rep.progress(f"(de)serialization, BagWriter, bag2rrd: {n} frames")
-    mem = []
-    split = int(args.split_mb * 1e6)
-    for label, b in (("one .rrd", 0), (f".rrd split at {args.split_mb:g} MB", split)):
-        dt, rss0, rss_half, rss1, parts = log_frames(rest, pool, n_mem, tmp / f"mem{b}.rrd", split_bytes=b)
-        grow, late = ((rss1 - rss0) / n_mem * 1000, (rss1 - rss_half) / (n_mem - n_mem // 2) * 1000)
-        rep.progress(f"memory, {label}: VmRSS {rss0:.0f} -> {rss_half:.0f} -> {rss1:.0f} MB over {n_mem} frames "
-                     f"({grow:.1f} MB per 1000; second half {late:.1f}), {parts} part(s)")
-        mem.append((label, f"{rss0:.0f} / {rss_half:.0f} / {rss1:.0f} MB", f"{grow:.1f} MB",
-                    f"**{late:.1f} MB**", parts, f"{dt / n_mem * 1e3:.2f} ms"))
+    try:  # the .rrd files and the bag are GBs: gone with the run
+        rows = []
+        for mode in ("yarn", "strain"):
+            dt, *_ = log_frames(rest, pool, n, tmp / f"{mode}.rrd", mode)
+            size = (tmp / f"{mode}.rrd").stat().st_size
+            rep.progress(f"SceneLogger {mode}: {dt / n * 1e3:.2f} ms/frame")
+            rows.append((f"SceneLogger → .rrd FileSink, {mode} colours (YarnState + SimDiagnostics)",
+                         f"{dt / n * 1e3:.2f} ms", f"{size / n / 1e3:.0f} kB in the .rrd"))
+        data = [serialize_message(s) for s, _ in frames(pool, n)]   # each now: frames() reuses the pool's messages
+        t0 = time.perf_counter()
+        for b in data:
+            deserialize_message(b, YarnState)
+        rows.append((f"deserialize YarnState ({len(data[0]) / 1e3:.0f} kB)",
+                     f"{(time.perf_counter() - t0) / n * 1e3:.2f} ms", ""))
+        w = BagWriter(tmp / "bag")
+        w.add_topic("/knit/yarn_state", "knit_interfaces/msg/YarnState", [bagformat.qos_dict()])
+        t0 = time.perf_counter()
+        for i, b in enumerate(data):
+            w.write("/knit/yarn_state", b, 10**9 + i * int(DT * 1e9))
+        w.close()
+        rows.append(("BagWriter", f"{(time.perf_counter() - t0) / n * 1e3:.2f} ms", ""))
+        t0 = time.perf_counter()
+        bag2rrd.convert(tmp / "bag", tmp / "off.rrd")
+        rows.append(("bag2rrd (a bag of those frames → .rrd)", f"{(time.perf_counter() - t0) / n * 1e3:.2f} ms",
+                     f"{n} frames"))
+        rep.progress(f"(de)serialization, BagWriter, bag2rrd: {n} frames")
+        mem = []
+        split = int(args.split_mb * 1e6)
+        for label, b in (("one .rrd", 0), (f".rrd split at {args.split_mb:g} MB", split)):
+            dt, rss0, rss_half, rss1, parts = log_frames(rest, pool, n_mem, tmp / f"mem{b}.rrd", split_bytes=b)
+            grow, late = ((rss1 - rss0) / n_mem * 1000, (rss1 - rss_half) / (n_mem - n_mem // 2) * 1000)
+            rep.progress(f"memory, {label}: VmRSS {rss0:.0f} -> {rss_half:.0f} -> {rss1:.0f} MB over {n_mem} frames "
+                         f"({grow:.1f} MB per 1000; second half {late:.1f}), {parts} part(s)")
+            mem.append((label, f"{rss0:.0f} / {rss_half:.0f} / {rss1:.0f} MB", f"{grow:.1f} MB",
+                        f"**{late:.1f} MB**", parts, f"{dt / n_mem * 1e3:.2f} ms"))
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
     rep.section(f"## Cost per frame ({ny} yarns × {pts // ny} control points, {n} frames)\n\n" +
                 rep.table(["what", "per frame", ""], rows))
     rep.section(f"## The bridge's resident memory (VmRSS) over {n_mem} frames, yarn colours\n\n" +
