@@ -12,6 +12,11 @@
   <exec_depend>knit_topology</exec_depend>
   <exec_depend>knit_ros</exec_depend>
   <exec_depend>knit_interfaces</exec_depend>
+  <exec_depend>knit_bridge</exec_depend>
+  <exec_depend>knit_machine</exec_depend>
+  <exec_depend>builtin_interfaces</exec_depend>
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-scipy</exec_depend>

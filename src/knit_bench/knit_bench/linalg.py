@@ -10,12 +10,21 @@ the constraints (knit_sim.elimination) and factors the smaller SPD matrix T^T J 
 """
 from __future__ import annotations
 
+import importlib
 import time
 
 import numpy as np
 
 from . import common
 from .common import fmt
+
+
+def optional(name: str):
+    """A candidate solver library when installed, else None (not a dependency of the project)."""
+    try:
+        return importlib.import_module(name)
+    except ImportError:
+        return None
 
 
 def kkt(scene_name, drop, size):
@@ -79,24 +88,24 @@ def solvers(J, G, G3, s, drop, progress):
                                      options={"SymmetricMode": True}))
     x, ts = timed(lambda: lu.solve(b))
     report("SuperLU symmetric mode, no pivoting (LDL^T-like)", tf, ts, x)
-    try:
-        import qdldl
+    qdldl = optional("qdldl")
+    if qdldl is not None:
         S, tf = timed(lambda: qdldl.Solver(Aq))
         _, tu = timed(lambda: S.update(Aq))
         x, ts = timed(lambda: S.solve(b))
         report("qdldl (AMD once; numeric update)", tf, ts, x, note=f"numeric refactor {tu:.3f} s")
-    except ImportError:
+    else:
         rows.append(("qdldl", "—", "—", "—", "not installed"))
-    try:
-        from cholespy import CholeskySolverD, MatrixType
+    cholespy = optional("cholespy")
+    if cholespy is not None:
         P = (J + 1e4 * s * (G3.T @ G3)).tocoo()            # SPD penalty form: constraints only to ~|lambda|/rho
-        C, tf = timed(lambda: CholeskySolverD(n, P.row.astype(np.int32), P.col.astype(np.int32), P.data,
-                                              MatrixType.COO))
+        C, tf = timed(lambda: cholespy.CholeskySolverD(n, P.row.astype(np.int32), P.col.astype(np.int32),
+                                                       P.data, cholespy.MatrixType.COO))
         xx = np.zeros(n)
         _, ts = timed(lambda: C.solve(b[:n].copy(), xx))
         report("CHOLMOD via cholespy, SPD penalty form J+rho G^T G", tf, ts, xx, M=P.tocsr(), rhs=b[:n],
                note="constraints inexact")
-    except ImportError:
+    else:
         rows.append(("CHOLMOD via cholespy", "—", "—", "—", "not installed"))
     return rows
 
