@@ -40,7 +40,7 @@ def analytic_tols(quick):
     name, sweep, tight, _ = common.tolerance()
     if name == "newton_tol":
         return ((1e-6,) if quick else (1e-5, 1e-7, 1e-9, 1e-11)), 1e-10
-    return ((sweep[1],) if quick else sweep), tight
+    return ((sweep[0],) if quick else sweep), tight
 
 
 def tol_label(tol):

@@ -48,7 +48,7 @@ def tolerance():
     if "newton_tol" in names:
         return "newton_tol", (1e-4, 1e-6, 1e-8), 1e-9, "m"
     if "rtol" in names:
-        return "rtol", (1e-1, 1e-2, 1e-3, 1e-4), 1e-8, "relative"
+        return "rtol", (1e-2, 1e-3, 1e-4), 1e-8, "relative"     # the engine refuses rtol above 1e-2
     return None, (None,), None, ""
 
 

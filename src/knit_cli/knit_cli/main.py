@@ -27,6 +27,7 @@ COMMANDS: Dict[str, Tuple[str, str]] = {
     'bag2rrd': ('knit_bridge.bag2rrd:cli', 'convert a recorded bag to a Rerun .rrd file'),
     'bag-recover': ('knit_bridge.bag_recover:cli', 'finalize a bag whose recorder was killed (no metadata.yaml)'),
     'render': ('knit_geometry.render:main', 'render tyings\' rest states to PNG: knit render OUT_DIR [TYING...]'),
+    'relax': ('knit_cli.relax', 'the fabric\'s relaxed shape: courses and wales per cm, loop shape, against the as-knitted rest state'),
     'check': ('knit_cli.check', 'what the twin will do with a program: rows, loops, warnings, rest-state size, sim cost'),
     'bench': ('knit_bench.cli:main', 'the measurements behind the README\'s figures: knit bench SUBCOMMAND [--quick] -> docs/bench/'),
 }

@@ -74,10 +74,17 @@ class LiveSim:
         except (KnitSimError, SceneError, ValueError) as exc:
             return self.refused(f"rest state {generation}", exc, source)
         self.fields, self._warned_at = fields, 0
-        m = self.runner.model
+        m, rep = self.runner.model, self.runner.relax_report
+        relaxed = ""
+        if self.runner.scene.relax and not carried and rep is not None:
+            shape = rep.shape.get("relaxed") or {}
+            relaxed = (f"; relaxed in {rep.steps} steps ({rep.wall:.2f} s), residual force {rep.residual:.2g} N"
+                       + ("" if rep.converged else f" (not below {rep.force_tol:g} N: {rep.reason})")
+                       + (f", {shape['courses_per_cm']:.2f} courses/cm, {shape['wales_per_cm']:.2f} wales/cm"
+                          if shape else ""))
         return Verdict("ok", "ok", f"model for rest state {generation}: {m.n_points} control points, "
                        f"{m.n_constraints} constraint rows, {m.integrator}, built in "
-                       f"{time.perf_counter() - t0:.3f} s; {carried} control point(s) kept their state",
+                       f"{time.perf_counter() - t0:.3f} s; {carried} control point(s) kept their state{relaxed}",
                        generation=generation)
 
     def tick(self, now: float | None = None) -> list[Verdict] | None:

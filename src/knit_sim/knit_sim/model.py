@@ -47,7 +47,7 @@ class IntegratorOptions:
     - line search: backtracking Armijo on the step's incremental potential (round-off-safe differences);
     - fallback order: refresh the Jacobian at the current iterate; then reject the step (Simulator halves dt)."""
 
-    rtol: float = 1e-3               # relative Newton tolerance (of the step's displacement)
+    rtol: float = 1e-3               # relative Newton tolerance (of the step's displacement), at most RTOL_MAX
     atol: float = 1e-12              # m, absolute floor of the Newton test (round-off level of the positions)
     max_newton: int = 8              # Newton iterations per attempt
     refresh: str = "slow"            # "slow": refactor when theta > slow_ratio or on failure; "always"; "never"
@@ -57,6 +57,12 @@ class IntegratorOptions:
     dt_min: float = 1e-7             # step floor (s): below it the step fails with SimulationError
     max_rejections: int = 12         # consecutive rejected steps before SimulationError
 
+
+# The loosest relative Newton tolerance accepted. At rtol 0.1 a pulled 10x10 jersey diverged under BDF2 and
+# implicit Euler at every dt (RMS error 2e4 ... 1e51 x its displacement) without one rejected step: the test is
+# relative to what the step moves, so an error that grows the displacement loosens its own tolerance. 1e-2 held
+# in every case of `knit bench accuracy`.
+RTOL_MAX = 1e-2
 
 INTEGRATORS = ("symplectic_euler", "implicit_euler", "bdf2", "implicit_midpoint")
 REFRESH = ("slow", "always", "never")
@@ -77,6 +83,9 @@ def check_options(options: IntegratorOptions) -> None:
         v = getattr(options, k)
         if not (np.isfinite(v) and v >= 0):
             raise ModelError(f"integrator option {k} must be finite and >= 0, got {v!r}")
+    if options.rtol > RTOL_MAX:
+        raise ModelError(f"integrator option rtol must be <= {RTOL_MAX:g}, got {options.rtol!r}: a looser relative "
+                         "Newton tolerance lets a diverging step loosen its own test (see knit bench accuracy)")
     for k in ("max_newton", "max_line_search", "max_rejections"):
         if int(getattr(options, k)) < 1:
             raise ModelError(f"integrator option {k} must be >= 1, got {getattr(options, k)!r}")

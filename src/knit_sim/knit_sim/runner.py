@@ -46,6 +46,7 @@ class SimRunner:
         self.lag = 0.0            # sim time dropped because the sim could not keep up (s)
         self._gg: dict = {}       # G G^T factor of the current model (reaction forces)
         self._window = {"sim": 0.0, "wall": 0.0, "steps": 0, "timers": {}}
+        self.relax_report = None  # knit_sim.relax.RelaxReport of the last model that started relaxed
 
     # -- model lifecycle ---------------------------------------------------------------------------------------
     def load_rest(self, fields: dict) -> int:
@@ -79,7 +80,12 @@ class SimRunner:
                                                                                nn if fresh.size else None))
             else:
                 state = State(state.q, state.v, self.sim.state.t)
-        self.model, self.rest = model, rest
+        relaxed = None
+        if self.scene.relax and not carried:      # a new fabric starts from its relaxed shape; an edit keeps its own
+            from .relax import fabric_shape, relax
+            state, relaxed = relax(model, state, dt=meta["dt"], **self.scene.relax)
+            relaxed.shape = {"as_knitted": fabric_shape(rest, rest.points), "relaxed": fabric_shape(rest, state.q)}
+        self.model, self.rest, self.relax_report = model, rest, relaxed or self.relax_report
         self.sim = Simulator(model, state, dt=meta["dt"])
         self.failed, self._debt = "", 0.0
         self._reset_window()

@@ -45,7 +45,9 @@ from .model import IntegratorOptions, check_integrator, check_options
 
 DEFAULT_SCENE = "hanging_swatch"
 _TOP = {"name", "description", "pattern", "geometry", "material", "effects", "integrator", "run",
-        "machine"}
+        "machine", "relax"}
+# relax: start from the fabric's relaxed shape (knit_sim.relax): N, steps, s of wall time
+_RELAX = {"force_tol": 1e-6, "max_steps": 200, "budget": 10.0}
 _RUN = {"duration": 10.0, "output_rate": 30.0, "real_time_factor": 1.0, "reaction_forces": False}
 MAX_SCENE_BYTES = 256 * 1024
 MACHINE_SOURCES = ("virtual", "ayab")  # knit_machine nodes a scene's `machine:` can name
@@ -83,6 +85,7 @@ class Scene:
     description: str = ""
     reaction_forces: bool = False     # report clamp reaction forces in the diagnostics
     machine: dict = field(default_factory=dict)  # knit_machine: {} = a pattern; else what machine to follow
+    relax: dict = field(default_factory=dict)    # {} = start from the rest state; else knit_sim.relax's options
 
     def effect(self, name: str) -> EffectSpec | None:
         return next((e for e in self.effects if e.name == name), None)
@@ -197,12 +200,22 @@ def parse_scene(raw: str | bytes, *, source: str = "<text>") -> Scene:
         raise SceneError(f"unknown machine source {machine.get('source')!r} ({', '.join(MACHINE_SOURCES)})",
                          source=source, key="machine.source")
     # --
+    relax = {}
+    if doc.get("relax") not in (None, False):
+        given = {} if doc["relax"] is True else mapping("relax")
+        for k in set(given) - set(_RELAX):
+            raise SceneError(f"unknown key (allowed: {sorted(_RELAX)})", source=source, key=f"relax.{k}")
+        relax = {**_RELAX, **given}
+        for k, v in relax.items():
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0:
+                raise SceneError(f"must be a finite number > 0, got {v!r}", source=source, key=f"relax.{k}")
+        relax["max_steps"] = int(relax["max_steps"])
     name = str(doc.get("name") or os.path.splitext(os.path.basename(source))[0])
     return Scene(name=name, source=source, pattern=pattern, geometry=mapping("geometry"),
                  material=mapping("material"), effects=tuple(effects), integrator=integrator,
                  duration=float(run["duration"]), output_rate=float(run["output_rate"]),
                  real_time_factor=float(run["real_time_factor"]), description=str(doc.get("description") or ""),
-                 reaction_forces=run["reaction_forces"], machine=machine)
+                 reaction_forces=run["reaction_forces"], machine=machine, relax=relax)
 
 
 def integrator_settings(integrator: dict, source: str = "") -> tuple[str, float, IntegratorOptions]:

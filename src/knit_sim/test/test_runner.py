@@ -63,6 +63,7 @@ def test_scene_chooses_the_machine_profile(tmp_path):
     ("integrator: {name: rk99}\n", "integrator.name"),
     ("integrator: {dt: 0}\n", "integrator.dt"),
     ("integrator: {rtol: -1.0}\n", "integrator: integrator option rtol"),
+    ("integrator: {rtol: 0.1}\n", "integrator: integrator option rtol must be <= 0.01"),
     ("integrator: {refresh: sometimes}\n", "integrator: unknown refresh policy"),
     ("integrator: {newton: 3}\n", "integrator: unknown key"),
     ("effects: {gravity: 1}\n", "effects"),

@@ -173,15 +173,24 @@ class Bending(_SegmentEffect):
     Why not the unsigned curvature (|u| - |k|)^2: it has a cone-shaped cusp where the yarn passes through zero
     curvature (its Hessian grows as 1/offset) and is blind to the curvature plane turning (near-null modes); this form
     has neither. Hessian: Gauss-Newton J^T J with J = d(u - k)/dq (positive semi-definite everywhere, exact at rest).
-    With a straight rest shape (k = 0) this is the classic isotropic 0.5 EI |u|^2, exact for finite rotations."""
+    With a straight rest shape (k = 0) this is the classic isotropic 0.5 EI |u|^2, exact for finite rotations.
+
+    set (0..1, default 1): how much of the as-knitted curvature the yarn keeps as its own rest curvature, k_ref =
+    set * u(rest). 1 is a yarn set in its knitted shape (the rest state is an equilibrium); 0 is a yarn whose natural
+    shape is straight, held in its loops by the bindings (the rest state is then stressed: `knit_sim.relax` finds
+    the fabric's relaxed shape)."""
 
     name = "bending"
     dissipative = False
     stateful = True            # carries (t_ref, k_ref) per Gauss point in State.aux
 
-    def __init__(self, model, scale: float = 1.0, twist_relaxation: float | None = None):
+    def __init__(self, model, scale: float = 1.0, twist_relaxation: float | None = None, set: float = 1.0):
         super().__init__(model)
         scale = nonneg(self.name, "scale", scale)
+        set_ = nonneg(self.name, "set", set)
+        if set_ > 1.0:
+            raise ModelError(f"bending: set must be in [0, 1] (the fraction of the knitted curvature kept), "
+                             f"got {set!r}")
         # s; None: the frame only turns with the yarn (the rest curvature is carried rigidly: a yarn that resists
         # the curvature plane turning, as a twist-stiff yarn does); tau: it also relaxes towards the current one
         self.tau = None if twist_relaxation is None else nonneg(self.name, "twist_relaxation", twist_relaxation)
@@ -192,7 +201,7 @@ class Bending(_SegmentEffect):
         a0, b0 = self._ab(d.rest_q)
         A0 = _dot(a0, a0)
         self.t0 = a0 / np.sqrt(A0)[..., None]
-        self.u0 = _cross(a0, b0) / (A0 * np.sqrt(A0))[..., None]
+        self.u0 = set_ * _cross(a0, b0) / (A0 * np.sqrt(A0))[..., None]
         self.k0n = np.linalg.norm(self.u0, axis=-1)                            # |rest curvature| (1/m)
         for a in (self.t0, self.u0, self.k0n):
             a.setflags(write=False)
