@@ -65,3 +65,16 @@ def test_skip_analytic_keeps_the_analytic_part_of_an_earlier_report(tmp_path):
                   + "\n## 10x10 jersey\n\n| new |\n")
     assert _kept_analytic(md).strip() == kept.strip()      # kept once, with the stamp of the run that made it
     assert _kept_analytic(tmp_path / "none.md") == ""
+
+
+def test_realtime_compares_integrators_and_refuses_an_unknown_one(tmp_path, child_env, ros):
+    out = tmp_path / "bench"
+    cmd = [sys.executable, "-m", "knit_cli", "bench", "realtime", "--quick", "--out", str(out), "--integrators"]
+    proc = subprocess.run(cmd + ["bdf2,implicit_euler"], env=child_env(MPLBACKEND="Agg"), capture_output=True,
+                          text=True, timeout=300)
+    assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
+    md = (out / "realtime.md").read_text()
+    assert "## this tree, bdf2:" in md and "## this tree, implicit_euler:" in md
+    assert "\nimplicit_euler, dt 0.05 s" in md
+    proc = subprocess.run(cmd + ["rk4"], env=child_env(MPLBACKEND="Agg"), capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 2 and "rk4" in proc.stderr

@@ -24,9 +24,9 @@ from .common import fmt
 ENGINE_PACKAGES = ("knit_sim", "knit_spline", "knit_geometry", "knit_topology")
 
 
-def _scene(name, T=None, dt=None, integrator=None):
-    """The named scene with run.duration T, dt and integrator options replaced (through its YAML, as a user would
-    edit it: an older engine's Scene has the same file format)."""
+def _scene(name, T=None, dt=None, integrator=None, method=None):
+    """The named scene with run.duration T, dt, integrator options and the integrator's name (method) replaced
+    (through its YAML, as a user would edit it: an older engine's Scene has the same file format)."""
     import yaml
     from knit_sim.scene import load_scene, parse_scene
     doc = yaml.safe_load(open(load_scene(name).source))
@@ -34,6 +34,8 @@ def _scene(name, T=None, dt=None, integrator=None):
         doc.setdefault("run", {})["duration"] = T
     if dt:
         doc["integrator"]["dt"] = dt
+    if method:
+        doc["integrator"]["name"] = method
     if integrator is not None:
         doc["integrator"] = {k: v for k, v in doc["integrator"].items() if k in ("name", "dt")}
         doc["integrator"].update(integrator)
@@ -65,9 +67,10 @@ def _run(scene, fields, T, chunk, progress, label):
     return r, build, time.perf_counter() - t0, failed
 
 
-def measure(scene_name, size, T, first, ref_dt, progress) -> dict:
-    """All figures of one engine (the one importable here)."""
-    scene = _scene(scene_name, T=max(T, first))
+def measure(scene_name, size, T, first, ref_dt, progress, method=None) -> dict:
+    """All figures of one engine (the one importable here), with the scene's integrator or `method`; the reference
+    is the scene's own integrator at ref_dt and a tight tolerance either way."""
+    scene = _scene(scene_name, T=max(T, first), method=method)
     fields = common.pattern_fields(scene, size)
     r, build, wall, failed = _run(scene, fields, T, 10.0, progress, f"{T:g} s run")
     c = common.counters(r.sim)
@@ -116,6 +119,8 @@ def add_arguments(p):
     p.add_argument("--first", type=float, default=None, help="simulated seconds compared with the converged run "
                    "(default 1; --quick 0.2)")
     p.add_argument("--ref-dt", type=float, default=0.01, help="dt of the converged run, s (default 0.01)")
+    p.add_argument("--integrators", default=None, metavar="A,B", help="measure this tree with each of these "
+                   "integrators (default: the scene's own), e.g. bdf2,implicit_euler")
     p.add_argument("--baseline", default=None, metavar="DIR", help="also measure the engine of the checkout at "
                    "DIR (e.g. git worktree add /tmp/base COMMIT)")
 
@@ -153,7 +158,15 @@ def run(args, argv) -> int:
     what = [args.scene, size, T, first, args.ref_dt]
     rep.progress(f"{args.scene}" + (f" ({size}x{size} jersey)" if size else "") + f": {T:g} s, then the first "
                  f"{first:g} s against dt {args.ref_dt:g}")
-    engines = {"this tree": measure(*what, rep.progress)}
+    methods = [m.strip() for m in args.integrators.split(",") if m.strip()] if args.integrators else [None]
+    from knit_sim.model import INTEGRATORS
+    bad = [m for m in methods if m is not None and m not in INTEGRATORS]
+    if bad:
+        print(f"knit bench realtime: --integrators: unknown {bad} (choose from {INTEGRATORS})", file=sys.stderr)
+        return 2
+    engines = {}
+    for m in methods:
+        engines["this tree" + (f", {m}" if m else "")] = measure(*what, rep.progress, method=m)
     if args.baseline:
         engines[f"baseline {args.baseline} ({_commit(args.baseline)})"] = baseline(args.baseline, json.dumps(what),
                                                                                   rep.progress)
