@@ -29,6 +29,7 @@ from .model import RTOL_MAX, Model, State
 from .newton import SolverData
 
 POSITION_TOL = 1e-9                              # m, Newton's absolute floor within a relaxation step
+POLISH_STEPS = 3                                 # static steps at the model's own floor once force_tol is met
 SURROUNDINGS = ("gravity", "load", "air_drag")   # effects of the world on the fabric, not of the fabric itself
 
 
@@ -129,6 +130,22 @@ def relax(model: Model, state: Optional[State] = None, *, force_tol: float = 1e-
         if progress is not None:
             progress(steps, r, h, "")
         h = min(2.0 * h, h_max)
+    if r <= force_tol:
+        # polish: a few static steps with the model's own Newton floor, so the state is an equilibrium to the
+        # engine's round-off too (with only the 1 nm floor the scene's first steps from it could not converge:
+        # Newton contracts slowly at rest there and its increments hovered just above the 1e-12 m floor)
+        mp = copy.copy(m)
+        mp.options = dataclasses.replace(m.options, atol=model.options.atol)
+        pdata = SolverData(mp)
+        for _ in range(POLISH_STEPS):
+            new, info = step(mp, cur, h, pdata, check_energy=False)
+            if not info.ok:
+                break
+            rn = resid(new.q, new.aux)
+            if rn > r:
+                break
+            cur, r = State(new.q, np.zeros_like(new.q), 0.0, aux=new.aux), rn
+            steps += 1
     moved = float(np.sqrt(np.mean(np.sum((cur.q - q0) ** 2, axis=1))))
     report = RelaxReport(converged=r <= force_tol, residual=r, force_tol=float(force_tol), initial_residual=r0,
                          steps=steps, rejections=rejections, h_last=h, wall=time.perf_counter() - t0, moved=moved,

@@ -138,3 +138,20 @@ def test_relax_true_takes_the_defaults_and_absent_is_off():
     assert parse_scene("relax: true\n").relax == {"force_tol": 1e-6, "max_steps": 200, "budget": 10.0}
     assert parse_scene("relax: {force_tol: 1.0e-5}\n").relax["force_tol"] == 1e-5
     assert parse_scene("name: x\n").relax == {} and parse_scene("relax: false\n").relax == {}
+
+
+def test_the_sim_verdict_says_how_the_relaxation_went(tmp_path):
+    from knit_sim.live import LiveSim
+    scene = tmp_path / "s.yaml"
+    _, fields, _, _ = swatch(0.7)
+    texts = []
+    for extra in ("relax: {force_tol: 1.0e-7}\n", "relax: {max_steps: 1, force_tol: 1.0e-12}\n"):
+        scene.write_text(SWATCH.replace("SET", "0.7") + extra)
+        live = LiveSim(real_time_factor=0.0)
+        assert live.set_scene(str(scene)) is None
+        verdict = live.load_rest(fields)
+        assert verdict.level == "ok" and "relaxed in" in verdict.text and "courses/cm" in verdict.text
+        texts.append(verdict.text)
+    assert "not below" not in texts[0] and "not below 1e-12 N: not converged in 1 steps" in texts[1], texts
+    again = live.load_rest(fields)                    # the same rest state again: the fabric keeps its own state
+    assert again.level == "ok" and "relaxed" not in again.text and "kept their state" in again.text
