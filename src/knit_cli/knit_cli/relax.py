@@ -22,13 +22,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def _scene(args):
-    from knit_sim.scene import _RELAX, EffectSpec, load_scene
+    from knit_sim.scene import RELAX_DEFAULTS, EffectSpec, load_scene
     scene = load_scene(args.scene)
     if args.set_ is not None:
         effects = tuple(EffectSpec(e.name, {**e.params, "set": args.set_}) if e.name == "bending" else e
                         for e in scene.effects)
         scene = dataclasses.replace(scene, effects=effects)
-    opts = {**_RELAX, **scene.relax}
+    opts = {**RELAX_DEFAULTS, **scene.relax}
     for k, v in (("force_tol", args.force_tol), ("max_steps", args.max_steps), ("budget", args.budget)):
         if v is not None:
             opts[k] = v

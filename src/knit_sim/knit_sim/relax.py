@@ -21,12 +21,12 @@ from dataclasses import asdict, dataclass, field
 from typing import Optional
 
 import numpy as np
-import scipy.sparse.linalg as spla
 
 from .errors import ModelError
 from .integrators import step
 from .model import RTOL_MAX, Model, State
 from .newton import SolverData
+from .sliding import multipliers_for
 
 POSITION_TOL = 1e-9                              # m, Newton's absolute floor within a relaxation step
 POLISH_STEPS = 3                                 # static steps at the model's own floor once force_tol is met
@@ -67,28 +67,22 @@ def fabric_model(model: Model) -> Model:
     return m
 
 
-class _Residual:
-    """|F - G^T lam| per control point with lam = argmin |F - G^T lam| (the force the constraints cannot hold)."""
-
-    def __init__(self, model: Model):
-        self.model = model
-        self.G = model.G if model.n_constraints else None
-        self.lu = spla.splu((self.G @ self.G.T).tocsc()) if self.G is not None else None
-
-    def __call__(self, q: np.ndarray, aux) -> float:
-        from .model import StepContext
-        F = self.model.evaluate(q, StepContext.explicit(0.0, np.zeros_like(q), aux))[1]
-        if self.G is not None:
-            F = F - self.G.T @ self.lu.solve(self.G @ F)
-        return float(np.sqrt(np.sum(F * F, axis=1)).max()) if F.size else 0.0
+def _residual(model: Model, q: np.ndarray, aux, cache: dict) -> float:
+    """The largest |F + G^T lambda| over the control points (N): the force the constraints cannot hold, lambda by
+    least squares (knit_sim.sliding.multipliers_for)."""
+    F = model.force(q, np.zeros_like(q), 0.0, aux)
+    if model.n_constraints:
+        F = F + model.G.T @ multipliers_for(model, F, cache)
+    return float(np.sqrt(np.sum(F * F, axis=1)).max()) if F.size else 0.0
 
 
 def relax(model: Model, state: Optional[State] = None, *, force_tol: float = 1e-6, max_steps: int = 200,
           dt: float = 0.05, h_max: float = 100.0, budget: Optional[float] = None,
           progress=None) -> tuple[State, RelaxReport]:
     """(relaxed state at rest, report). state: where to start (default the rest state); dt: the first proximal
-    step (s); budget: wall seconds (None = no limit); progress(step, residual N, h s) is called after every step. Never returns a non-finite state: a step that fails is
-    retried smaller, and after 12 failures in a row relaxation stops where it is (converged False)."""
+    step (s); budget: wall seconds (None = no limit); progress(steps, residual N, h s, why) is called after every
+    attempt (h < 0 and why = the reason for a rejected one). Never returns a non-finite state: a step that fails
+    is retried smaller, and after 12 failures in a row relaxation stops where it is (converged False)."""
     for k, v in (("force_tol", force_tol), ("dt", dt), ("h_max", h_max)):
         if not (np.isfinite(v) and v > 0):
             raise ModelError(f"relax: {k} must be finite and > 0, got {v!r}")
@@ -101,7 +95,11 @@ def relax(model: Model, state: Optional[State] = None, *, force_tol: float = 1e-
     q0 = state.q
     aux = m.aux_of(state)
     cur = State(state.q.copy(), np.zeros_like(state.q), 0.0, aux=aux)
-    resid = _Residual(m)
+    cache: dict = {}
+
+    def resid(q, aux_):
+        return _residual(m, q, aux_, cache)
+
     r0 = r = resid(cur.q, aux)
     h, steps, rejections, streak, reason = float(dt), 0, 0, 0, ""
     while r > force_tol:
@@ -184,8 +182,9 @@ def fabric_shape(rest, q: np.ndarray) -> dict:
     along /= max(np.linalg.norm(along), 1e-300)
     across -= along * (across @ along)
     across /= max(np.linalg.norm(across), 1e-300)
-    seg_of_point = np.repeat(np.arange(rows.size), stop - first)
-    pts = q[np.concatenate([np.arange(a, b) for a, b in zip(first, stop)])]
+    count = stop - first
+    seg_of_point = np.repeat(np.arange(rows.size), count)
+    pts = q[np.repeat(first, count) + np.arange(count.sum()) - np.repeat(np.cumsum(count) - count, count)]
     width = np.zeros(rows.size)
     height = np.zeros(rows.size)
     for d, out in ((along, width), (across, height)):

@@ -47,7 +47,7 @@ DEFAULT_SCENE = "hanging_swatch"
 _TOP = {"name", "description", "pattern", "geometry", "material", "effects", "integrator", "run",
         "machine", "relax"}
 # relax: start from the fabric's relaxed shape (knit_sim.relax): N, steps, s of wall time
-_RELAX = {"force_tol": 1e-6, "max_steps": 200, "budget": 10.0}
+RELAX_DEFAULTS = {"force_tol": 1e-6, "max_steps": 200, "budget": 10.0}
 _RUN = {"duration": 10.0, "output_rate": 30.0, "real_time_factor": 1.0, "reaction_forces": False}
 MAX_SCENE_BYTES = 256 * 1024
 MACHINE_SOURCES = ("virtual", "ayab")  # knit_machine nodes a scene's `machine:` can name
@@ -203,9 +203,9 @@ def parse_scene(raw: str | bytes, *, source: str = "<text>") -> Scene:
     relax = {}
     if doc.get("relax") not in (None, False):
         given = {} if doc["relax"] is True else mapping("relax")
-        for k in set(given) - set(_RELAX):
-            raise SceneError(f"unknown key (allowed: {sorted(_RELAX)})", source=source, key=f"relax.{k}")
-        relax = {**_RELAX, **given}
+        for k in set(given) - set(RELAX_DEFAULTS):
+            raise SceneError(f"unknown key (allowed: {sorted(RELAX_DEFAULTS)})", source=source, key=f"relax.{k}")
+        relax = {**RELAX_DEFAULTS, **given}
         for k, v in relax.items():
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0:
                 raise SceneError(f"must be a finite number > 0, got {v!r}", source=source, key=f"relax.{k}")

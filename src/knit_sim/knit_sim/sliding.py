@@ -146,12 +146,18 @@ class Slider:
 def constraint_multipliers(model, q, v, t, aux, cache: dict) -> np.ndarray:
     """Quasi-static constraint forces lambda (m, 3) in N: (G G^T) lambda = -G Q(q, v, t). G G^T is factored once per
     model (cache: {model: factor})."""
+    return multipliers_for(model, model.force(q, v, t, aux), cache)
+
+
+def multipliers_for(model, F: np.ndarray, cache: dict) -> np.ndarray:
+    """lambda (m, 3) with (G G^T) lambda = -G F: the least-squares constraint forces against generalized forces F
+    (N, 3), so F + G^T lambda is the part of F the constraints cannot hold."""
     lu = cache.get("lu") if cache.get("model") is model else None
     if lu is None:
         lu = splu((model.G @ model.G.T).tocsc())
         cache.clear()
         cache.update(model=model, lu=lu)
-    return lu.solve(np.asarray(model.G @ (-model.force(q, v, t, aux))))
+    return lu.solve(np.asarray(model.G @ (-F)))
 
 
 def slide(model, state, h: float, cache: dict):
