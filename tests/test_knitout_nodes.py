@@ -3,7 +3,7 @@ machine and the budgets are ROS parameters whose errors name them; the rest stat
 import yaml
 
 from knit_interfaces.msg import RestState, Status, Topology
-from knit_ros.qos import LATCHED, REST_STATE, STATUS, TOPOLOGY
+from knit_ros.qos import LATCHED, REST_STATE, STATUS, STATUS_QOS, TOPOLOGY
 from knit_ros.testing import Probe, start_node, stop_node
 from knit_sim.scene import load_scene, node_parameters
 
@@ -21,7 +21,7 @@ def test_pattern_node_publishes_warnings_and_takes_the_machine_parameter(tmp_pat
     probe = Probe()
     try:
         probe.subscribe(Topology, TOPOLOGY, LATCHED)
-        probe.subscribe(Status, STATUS, LATCHED)
+        probe.subscribe(Status, STATUS, STATUS_QOS)
         topo = probe.wait_for(lambda: probe.messages(TOPOLOGY), 30, "topology")[-1]
         assert len(topo.loop_row) == 4
         warn = probe.wait_for(lambda: [s for s in probe.messages(STATUS) if s.level == Status.WARN], 10,
@@ -40,7 +40,7 @@ def test_pattern_node_publishes_warnings_and_takes_the_machine_parameter(tmp_pat
     node = start_node("knit_topology.pattern_node", "--params-file", str(params), env=child_env())
     probe = Probe()
     try:
-        probe.subscribe(Status, STATUS, LATCHED)
+        probe.subscribe(Status, STATUS, STATUS_QOS)
         err = probe.wait_for(lambda: [s for s in probe.messages(STATUS) if s.level == Status.ERROR], 30,
                              "error")[-1]
         assert (err.code, err.line) == ("rack-limit", 10) and "legacy" in err.message
@@ -57,7 +57,7 @@ def test_budgets_are_node_parameters(tmp_path, child_env):
     rest = start_node("knit_geometry.rest_state_node", "-p", "max_control_points:=1000", env=child_env())
     probe = Probe()
     try:
-        probe.subscribe(Status, STATUS, LATCHED)
+        probe.subscribe(Status, STATUS, STATUS_QOS)
         probe.subscribe(RestState, REST_STATE, LATCHED)
         err = probe.wait_for(lambda: [s for s in probe.messages(STATUS)
                                       if s.level == Status.ERROR and s.node == "pattern"], 30, "pattern error")[-1]

@@ -2,7 +2,7 @@
 from std_msgs.msg import String
 
 from knit_interfaces.msg import Status, Topology
-from knit_ros.qos import LATCHED, PATTERN_TEXT, STATUS, TOPOLOGY
+from knit_ros.qos import LATCHED, PATTERN_TEXT, STATUS, STATUS_QOS, TOPOLOGY
 from knit_ros.testing import Probe, start_node, stop_node
 
 JERSEY_4x3 = "gggg\ngggg\ngggg\n"
@@ -27,7 +27,7 @@ def test_live_edit_good_bad_and_text(tmp_path, child_env):
     probe = Probe()
     try:
         probe.subscribe(Topology, TOPOLOGY, LATCHED)
-        probe.subscribe(Status, STATUS, LATCHED)
+        probe.subscribe(Status, STATUS, STATUS_QOS)
         first = probe.wait_for(lambda: _topologies(probe), 30, "first topology")[-1]
         assert first.generation == 1 and len(first.loop_row) == 12 and first.pattern_text == JERSEY_4x3
         assert set(first.loop_bed) == {Topology.BED_FRONT}
@@ -77,7 +77,7 @@ def test_named_default_and_unknown_tying(child_env):
     bad = start_node("knit_topology.pattern_node", "-p", "tying:=no_such_tying", env=child_env())
     probe = Probe()
     try:
-        probe.subscribe(Status, STATUS, LATCHED)
+        probe.subscribe(Status, STATUS, STATUS_QOS)
         probe.subscribe(Topology, TOPOLOGY, LATCHED)
         err = probe.wait_for(lambda: [s for s in probe.messages(STATUS) if s.level == Status.ERROR], 30, "error")
         assert "no_such_tying" in err[-1].message

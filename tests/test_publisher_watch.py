@@ -6,7 +6,7 @@ import signal
 from rclpy.event_handler import SubscriptionEventCallbacks
 
 from knit_interfaces.msg import RestState, Status, Topology
-from knit_ros.qos import LATCHED, REST_STATE, STATUS, TOPOLOGY, WATCH
+from knit_ros.qos import LATCHED, REST_STATE, STATUS, STATUS_QOS, TOPOLOGY, WATCH
 from knit_ros.testing import Probe, start_node, stop_node
 
 
@@ -15,7 +15,7 @@ def test_rest_state_reports_a_frozen_pattern_node(child_env):
     rest = start_node("knit_geometry.rest_state_node", env=child_env())
     probe = Probe()
     try:
-        probe.subscribe(Status, STATUS, LATCHED)
+        probe.subscribe(Status, STATUS, STATUS_QOS)
         probe.subscribe(RestState, REST_STATE, LATCHED)
         probe.wait_for(lambda: probe.messages(REST_STATE), 60, "a rest state")
         # A writer counts as alive for a watch once its first liveliness assertion arrives (about once per lease):

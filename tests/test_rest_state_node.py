@@ -4,7 +4,7 @@ from std_msgs.msg import String
 from visualization_msgs.msg import MarkerArray
 
 from knit_interfaces.msg import RestState, Status, Topology
-from knit_ros.qos import LATCHED, MARKERS, PATTERN_TEXT, REST_STATE, STATUS, TOPOLOGY
+from knit_ros.qos import LATCHED, MARKERS, PATTERN_TEXT, REST_STATE, STATUS, STATUS_QOS, TOPOLOGY
 from knit_ros.testing import Probe, start_node, stop_node
 
 
@@ -15,7 +15,7 @@ def test_topology_to_rest_state_live(child_env):
     try:
         probe.subscribe(RestState, REST_STATE, LATCHED)
         probe.subscribe(MarkerArray, MARKERS, LATCHED)
-        probe.subscribe(Status, STATUS, LATCHED)
+        probe.subscribe(Status, STATUS, STATUS_QOS)
         first = probe.wait_for(lambda: probe.messages(REST_STATE), 60, "first rest state")[-1]
         assert first.generation == 1 and first.topology_generation == 1 and first.yarn_mode == "per_row"
 

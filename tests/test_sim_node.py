@@ -10,7 +10,7 @@ import knit_topology as kt
 from knit_interfaces.msg import RestState, SimDiagnostics, Status, YarnState
 from knit_interfaces.srv import StepN
 from knit_ros.msgconv import fill
-from knit_ros.qos import LATCHED, REST_STATE, SIM_DIAGNOSTICS, STATUS, STREAM, YARN_STATE
+from knit_ros.qos import LATCHED, REST_STATE, SIM_DIAGNOSTICS, STATUS, STATUS_QOS, STREAM, YARN_STATE
 from knit_ros.testing import Probe, start_node, stop_node
 
 SCENE = """
@@ -52,7 +52,7 @@ def sim(tmp_path, child_env):
     probe = Probe()
     probe.subscribe(YarnState, YARN_STATE, STREAM)
     probe.subscribe(SimDiagnostics, SIM_DIAGNOSTICS, STREAM)
-    probe.subscribe(Status, STATUS, LATCHED)
+    probe.subscribe(Status, STATUS, STATUS_QOS)
     probe.rest_pub = probe.node.create_publisher(RestState, REST_STATE, LATCHED)
     probe.tmp = tmp_path
     yield probe
@@ -141,7 +141,7 @@ def test_integrator_failure_keeps_last_good_state(tmp_path, child_env):
     probe = Probe()
     try:
         probe.subscribe(YarnState, YARN_STATE, STREAM)
-        probe.subscribe(Status, STATUS, LATCHED)
+        probe.subscribe(Status, STATUS, STATUS_QOS)
         pub = probe.node.create_publisher(RestState, REST_STATE, LATCHED)
         pub.publish(rest_msg())
         err = probe.wait_for(lambda: _errors(probe, "integrator_failed"), 60, "integrator failure")[-1]
@@ -166,7 +166,7 @@ def test_a_struggling_step_is_reported_while_the_node_keeps_publishing(tmp_path,
     probe = Probe()
     try:
         probe.subscribe(SimDiagnostics, SIM_DIAGNOSTICS, STREAM)
-        probe.subscribe(Status, STATUS, LATCHED)
+        probe.subscribe(Status, STATUS, STATUS_QOS)
         pub = probe.node.create_publisher(RestState, REST_STATE, LATCHED)
         pub.publish(rest_msg())
         warn = probe.wait_for(lambda: [s for s in probe.messages(STATUS) if s.code == "struggling"], 60,

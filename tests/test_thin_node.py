@@ -5,7 +5,7 @@ import numpy as np
 
 from knit_interfaces.msg import Status, YarnState, YarnStateThin
 from knit_ros.msgconv import fill
-from knit_ros.qos import LATCHED, STATUS, STREAM, THIN, YARN_STATE, YARN_STATE_THIN
+from knit_ros.qos import STATUS, STATUS_QOS, STREAM, THIN, YARN_STATE, YARN_STATE_THIN
 from knit_ros.testing import Probe, start_node, stop_node
 
 
@@ -22,7 +22,7 @@ def test_relays_float32_positions_and_refuses_bad_shapes(child_env):
     probe = Probe()
     try:
         probe.subscribe(YarnStateThin, YARN_STATE_THIN, THIN)
-        probe.subscribe(Status, STATUS, LATCHED)
+        probe.subscribe(Status, STATUS, STATUS_QOS)
         pub = probe.node.create_publisher(YarnState, YARN_STATE, STREAM)
         probe.wait_for(lambda: pub.get_subscription_count() > 0, 30, "the thin node subscribing")
 

@@ -19,10 +19,13 @@ LATCHED = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST, reliability=Relia
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
 STREAM = QoSProfile(depth=10, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE,
                     durability=DurabilityPolicy.VOLATILE)
+# /knit/status keeps a history: a burst of verdicts (an error and a warning in one tick) never squeezes one out.
+STATUS_QOS = QoSProfile(depth=50, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE,
+                        durability=DurabilityPolicy.TRANSIENT_LOCAL)
 TOPICS = {  # topic: (class, qos)
     '/knit/topology': (Topology, LATCHED),
     '/knit/rest_state': (RestState, LATCHED),
-    '/knit/status': (Status, LATCHED),
+    '/knit/status': (Status, STATUS_QOS),
     '/knit/yarn_state': (YarnState, STREAM),
     '/knit/sim_diagnostics': (SimDiagnostics, STREAM),
     '/clock': (Clock, STREAM),
