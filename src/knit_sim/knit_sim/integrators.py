@@ -241,7 +241,7 @@ class Simulator:
     def _slide(self, h):
         from .sliding import slide
         t0 = time.perf_counter()
-        model = slide(self.model, self.state, h, self._slide_cache)
+        model = slide(self.model, self.state, h, self._slide_cache, self.data.kkt)
         if model is not self.model:
             self.model = model
             self.data.rebind(model)

@@ -7,7 +7,8 @@ import numpy as np
 from .material import Yarn
 
 BINDING_FIELDS = ("row_offsets", "point_index", "weight")
-SLIDING_FIELDS = ("contact_yarn_a", "contact_segment_a", "contact_u_a")   # where each row's contact point is
+SLIDING_FIELDS = ("contact_yarn_a", "contact_segment_a", "contact_u_a",   # where each row's contact point is
+                  "contact_yarn_b", "contact_segment_b", "contact_u_b")   # on either yarn
 SPRING_FIELDS = ("spring_offsets", "spring_point_index", "spring_weight", "spring_rest_length", "spring_stiffness")
 
 

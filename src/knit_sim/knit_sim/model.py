@@ -135,6 +135,8 @@ class Model:
         self.stateful = [e for e in self.effects if getattr(e, "stateful", False)]
         self.held, self.constraints = drop_implied_bindings(self.constraints, self.n_points)
         self.sliding = next((c for c in self.constraints if getattr(c, "slider", None) is not None), None)
+        # an effect keeps an indefinite Hessian (Newton's projection fallback applies)
+        self.exact_hessian = any(getattr(e, "exact", False) for e in self.effects)
         self._build_constraints()
         # a length scale for round-off allowances: positions far from the origin carry absolute round-off
         self.position_scale = max(1.0, float(np.abs(self.disc.rest_q).max()))

@@ -17,7 +17,11 @@ The step minimizes the incremental potential
   iterate and refactored (a struggling step turns into full Newton; a line search that fails right after a refresh
   ends the attempt); refresh="always" does it every iteration, "never" keeps the first factor. At most
   2 max_newton iterations per attempt.
-- Failure (fallback 2): the attempt returns a reason; the caller (Simulator) halves dt.
+- Projection (fallback 2): where an effect keeps its exact, indefinite Hessian (stretching with hessian: exact,
+  for Newton through a buckling fabric) and the direction from a fresh factor is still no descent direction, the
+  Hessian is rebuilt with every part projected PSD (psd="strict"), which always gives one, and stays so for the rest
+  of the attempt.
+- Failure (fallback 3): the attempt returns a reason; the caller (Simulator) halves dt.
 """
 from __future__ import annotations
 
@@ -109,10 +113,10 @@ class SolverData:
         self.kkt = KKTFactor(self, h_e, self.H)
         return self.kkt
 
-    def refresh(self, h_e: float, x, ctx) -> "KKTFactor":
+    def refresh(self, h_e: float, x, ctx, strict: bool = False) -> "KKTFactor":
         t0 = time.perf_counter()
         timers = {}
-        self.H = self.model.hessian(x, ctx, psd=True, timers=timers)
+        self.H = self.model.hessian(x, ctx, psd="strict" if strict else True, timers=timers)
         self.timers["assembly"] += time.perf_counter() - t0
         self.kkt = KKTFactor(self, h_e, self.H)
         self.counters["refreshes"] += 1
@@ -201,6 +205,7 @@ def minimize(model, data: SolverData, ctx, xhat, q0, c, report: NewtonReport):
 
     kkt = data.kkt_for(ctx.h_e, q0, ctx)
     refreshed = False            # the factor was rebuilt at the current iterate (no new information until it moves)
+    strict = False               # fallback 2 taken in this attempt
     budget_total = 2 * opt.max_newton
     always = opt.refresh == "always"
 
@@ -229,7 +234,7 @@ def minimize(model, data: SolverData, ctx, xhat, q0, c, report: NewtonReport):
             return x, parts
     while report.iterations < budget_total:
         if always and report.iterations > 0:
-            kkt = data.refresh(ctx.h_e, x, ctx)
+            kkt = data.refresh(ctx.h_e, x, ctx, strict=strict)
         dx = kkt.solve(r)
         slope = float(np.sum(r * dx))
         if not np.isfinite(slope):
@@ -254,10 +259,15 @@ def minimize(model, data: SolverData, ctx, xhat, q0, c, report: NewtonReport):
         if step < 1.0:
             data.timers["line_search"] += time.perf_counter() - t_ls
         if not ok:                               # not a descent direction, or the line search failed
+            if slope >= 0 and refreshed and not strict and model.exact_hessian:
+                kkt, strict = data.refresh(ctx.h_e, x, ctx, strict=True), True
+                report.refreshes += 1
+                prev = None
+                continue
             if refreshed or opt.refresh == "never":
                 report.reason = "line search failed" if slope < 0 else "Newton direction is not a descent direction"
                 return None, None
-            kkt, refreshed = data.refresh(ctx.h_e, x, ctx), True
+            kkt, refreshed = data.refresh(ctx.h_e, x, ctx, strict=strict), True
             report.refreshes += 1
             prev = None
             continue
@@ -280,7 +290,7 @@ def minimize(model, data: SolverData, ctx, xhat, q0, c, report: NewtonReport):
         hopeless = theta < 1 and eta * moved * theta ** max(opt.max_newton - report.iterations, 0) > \
             opt.rtol * norm(x - q0) + atol
         if (theta >= 1 or theta > opt.slow_ratio or hopeless) and opt.refresh == "slow":
-            kkt, refreshed = data.refresh(ctx.h_e, x, ctx), True
+            kkt, refreshed = data.refresh(ctx.h_e, x, ctx, strict=strict), True
             report.refreshes += 1
             prev = None
     last = report.increments[-1] if report.increments else float("nan")

@@ -68,8 +68,8 @@ def test_frictionless_yarn_slides_through_its_loops_and_the_bindings_still_hold(
     new, info = step(free.model, free.sim.state, free.sim.dt, free.sim.data)
     assert info.ok and slipped > 1e-7 and info.constraint_residual < 1e-9 * slipped / 1e-7   # m
     assert 0 < pull(free) < pull(fixed)                                    # sliding softens the fabric
-    s = free.model.sliding.slider
-    assert np.all(s.sigma >= sliding.END_MARGIN) and np.all(s.sigma <= s.n_seg - sliding.END_MARGIN)
+    a = free.model.sliding.slider.sides[0]
+    assert np.all(a.sigma >= sliding.END_MARGIN) and np.all(a.sigma <= a.n_seg - sliding.END_MARGIN)
 
 
 def _one_contact(friction):
@@ -79,36 +79,39 @@ def _one_contact(friction):
 
 def test_the_coulomb_cone_decides_stick_or_slip_and_the_slip_is_return_mapped():
     r, s = _one_contact(0.5)
-    q = r.model.disc.rest_q
-    d1 = s._gather(q, s.sigma, 1)
+    q, a = r.model.disc.rest_q, s.sides[0]
+    d1 = a.gather(q, a.sigma, 1)
     t = d1 / np.linalg.norm(d1, axis=1)[:, None]
     n = np.cross(t, [0.0, 0.0, 1.0])
     n /= np.linalg.norm(n, axis=1)[:, None]
     inside = 0.4 * t + 1.0 * n                       # |f_t| = 0.4 < mu N = 0.5: sticks
     assert np.array_equal(s.slip(q, inside), s.sigma)
     outside = 1.0 * t + 1.0 * n                      # excess 0.5 N along +t
-    moved = s.slip(q, outside) - s.sigma
+    moved = (s.slip(q, outside) - s.sigma)[:, 0]
     assert np.all(moved > 0)                         # the contact point moves along the force's tangential part
     assert np.all(s.slip(q, -outside) - s.sigma < 0)
-    inner = moved < sliding.MAX_SLIP - 1e-12
-    # return mapping: RELAX * excess / k_t along the yarn, with k_t of the yarn either side (EA / l), >= 2 EA / L
+    # return mapping (no fabric response given: along the yarn alone): a small excess, 1 mN, is taken up at once,
+    # every contact's tangential force after the slips, through the yarn between the contacts, on its cone
     speed = np.linalg.norm(d1, axis=1)
-    assert np.all(moved[inner] * speed[inner] <= sliding.RELAX * 0.5 / (2 * 20.0 / (s.n_seg[inner] * speed[inner])))
+    slip = (s.slip(q, 0.501 * t + 1.0 * n) - s.sigma)[:, 0] * speed / sliding.RELAX    # m, predicted
+    assert np.all(slip > 0) and np.all(slip < sliding.MAX_SLIP * speed)
+    A = sliding._chain_matrix(a.yarn, a.sigma, a.n_seg, a.EA, speed)
+    assert np.allclose(0.501 - A @ slip, 0.5, rtol=0, atol=1e-9)
 
 
 def test_a_contact_moves_on_to_the_next_segment_and_stops_before_the_yarn_end():
     r, s = _one_contact(0.0)
-    q = r.model.disc.rest_q
-    seg = np.floor(s.sigma) + 1.0
-    before, after = s._gather(q, seg - 1e-9, 0), s._gather(q, seg + 1e-9, 0)
+    q, a = r.model.disc.rest_q, s.sides[0]
+    seg = np.floor(a.sigma) + 1.0
+    before, after = a.gather(q, seg - 1e-9, 0), a.gather(q, seg + 1e-9, 0)
     assert np.abs(before - after).max() < 1e-9                  # continuous across the segment change
-    G = s.matrix(seg + 0.5, r.model.n_points)
-    first = (s.offset + seg).astype(int)
-    assert all(set(range(a, a + 4)) <= set(G[k].indices) for k, a in enumerate(first))   # the next segment's points
-    for _ in range(8 * int(s.n_seg.max())):
-        d1 = s._gather(q, s.sigma, 1)
-        s.sigma = s.slip(q, 1e3 * d1 / np.linalg.norm(d1, axis=1)[:, None])   # N along the yarn: far above a cone
-    assert np.allclose(s.sigma, s.n_seg - sliding.END_MARGIN)
+    G = s.with_sigma(seg + 0.5).matrix(r.model.n_points)
+    first = (a.offset + seg).astype(int)
+    assert all(set(range(i, i + 4)) <= set(G[k].indices) for k, i in enumerate(first))   # the next segment's points
+    for _ in range(8 * int(a.n_seg.max())):
+        d1 = s.sides[0].gather(q, s.sides[0].sigma, 1)
+        s = s.with_sigma(s.slip(q, 1e3 * d1 / np.linalg.norm(d1, axis=1)[:, None]))   # N along the yarn: far above a cone
+    assert np.allclose(s.sigma[:, 0], a.n_seg - sliding.END_MARGIN)
 
 
 def test_sliding_needs_the_contact_arrays_and_a_physical_friction():
@@ -119,3 +122,78 @@ def test_sliding_needs_the_contact_arrays_and_a_physical_friction():
         r = runner()
         Bindings(r.model, r.model.constraints[0].G.indptr, r.model.constraints[0].G.indices,
                  r.model.constraints[0].G.data, sliding=True)
+
+
+def test_held_slides_lets_the_held_loop_slide_round_the_yarn_too_and_the_bindings_hold():
+    one, both = runner("bindings: {sliding: true, friction: 0.0}"), \
+        runner("bindings: {sliding: true, friction: 0.0, held_slides: true}")
+    s = both.model.sliding.slider
+    assert len(s.sides) == 2 and s.sigma.shape == (both.model.sliding.G.shape[0], 2)
+    assert np.abs(both.model.sliding.G @ both.model.disc.rest_q).max() < 1e-12       # the rows hold at rest
+    sigma0 = s.sigma.copy()
+    one.advance(1.0), both.advance(1.0)
+    moved = np.abs(both.model.sliding.slider.sigma - sigma0)
+    assert both.sim.counters["rebinds"] > 0 and moved[:, 1].max() > 1e-2           # the held loop's yarn moved too
+    assert both.sim.rejections == 0
+    new, info = step(both.model, both.sim.state, both.sim.dt, both.sim.data)
+    assert info.ok and info.constraint_residual < 1e-9
+    for side in both.model.sliding.slider.sides:
+        assert np.all(side.sigma >= sliding.END_MARGIN) and np.all(side.sigma <= side.n_seg - sliding.END_MARGIN)
+    assert 0 < pull(both) < pull(one)                       # the held loop opening round the yarn softens it more
+
+
+def test_the_held_yarn_slips_along_its_own_tangent_against_the_force_on_it():
+    r = runner("bindings: {sliding: true, friction: 0.5, held_slides: true}", text="ggg\nggg\nggg\n")
+    s = r.model.sliding.slider
+    q, a, b = r.model.disc.rest_q, *s.sides
+    tb = b.gather(q, b.sigma, 1)
+    tb /= np.linalg.norm(tb, axis=1)[:, None]
+    d = a.gather(q, a.sigma) - b.gather(q, b.sigma)
+    n = d / np.linalg.norm(d, axis=1)[:, None]
+    tb -= np.einsum("nd,nd->n", tb, n)[:, None] * n             # in the contact plane
+    tb /= np.linalg.norm(tb, axis=1)[:, None]
+    assert np.array_equal(s.slip(q, 0.4 * tb + n), s.sigma)     # inside the cone: both stick
+    moved = s.slip(q, 1.0 * tb + n) - s.sigma                   # the force on yarn b is -lambda: along -t_b
+    assert np.all(moved[:, 1] < 0)
+
+
+def test_held_slides_needs_where_the_contact_is_on_the_held_yarn():
+    from knit_sim.effects import Bindings
+    r = runner()
+    rows = kg.to_fields(kg.build_rest_state(kt.parse("{g*6}*6\n"), kg.GeometryParams()))["bindings"]
+    a = {k: rows[k] for k in ("row_offsets", "point_index", "weight", "contact_yarn_a", "contact_segment_a",
+                              "contact_u_a")}
+    Bindings(r.model, sliding=True, held_slides=False, **a)                # one side needs no more
+    with pytest.raises(ModelError, match="contact_yarn_b"):
+        Bindings(r.model, sliding=True, held_slides=True, **a)
+
+
+def test_the_slips_return_every_slipping_contact_to_its_cone_at_once():
+    # two contacts coupled through the yarn between them (A: force change per unit slip)
+    A = np.array([[2.0, -1.0], [-1.0, 2.0]])
+    d = sliding._active_set(A, np.array([1.0, 0.1]), np.array([0.5, 0.5]), np.zeros(2, bool))
+    assert d[1] == 0 and d[0] == pytest.approx(0.25)                   # the one past its cone moves, onto it
+    d = sliding._active_set(A, np.array([1.0, -0.9]), np.array([0.5, 0.5]), np.zeros(2, bool))
+    assert np.allclose(np.array([1.0, -0.9]) - A @ d, [0.5, -0.5])     # both on their cones, in one solve
+    d = sliding._active_set(A, np.array([1.0, -0.9]), np.array([0.5, 0.5]), np.array([False, True]))
+    assert d[1] == 0 and d[0] == pytest.approx(0.25)                   # a clamped contact never moves
+
+
+def _pull_force(speed, bindings, monkeypatch=None, chain=False):
+    r = runner(bindings)
+    if chain:
+        monkeypatch.setattr(sliding, "MAX_RESPONSE", 0)
+    pm = next(c for c in r.model.constraints if c.name == "prescribed_motion")
+    pm.vel[:] = pm.vel / np.linalg.norm(pm.vel) * speed                 # m/s
+    r.advance(1e-3 / speed)                                              # 1 mm out
+    assert r.sim.rejections == 0
+    return pull(r)
+
+
+def test_slips_solved_through_the_fabric_reach_the_quasi_static_limit(monkeypatch):
+    # Contact by contact (along the yarn alone) the yarn flows through its loops over many steps, so a pull at a
+    # finite speed meets a lagging, stiffer fabric; the slips solved through the fabric's response keep up.
+    b = "bindings: {sliding: true, friction: 0.0, held_slides: true}"
+    fabric, slower = _pull_force(2e-4, b), _pull_force(2e-5, b)
+    assert fabric == pytest.approx(slower, rel=0.25)
+    assert fabric < 0.4 * _pull_force(2e-4, b, monkeypatch, chain=True)

@@ -1,6 +1,7 @@
 """The Newton solver's mechanisms, each asserted on what it does: factorization reuse and refresh policy (counted),
 the scale-aware stopping test, BDF2's constrained start and variable step, PSD iteration matrices."""
 import numpy as np
+import scipy.sparse as sp
 
 from knit_sim import IntegratorOptions, Model, Simulator, State, StepContext, step
 from knit_sim.newton import SolverData
@@ -202,3 +203,30 @@ def test_a_scene_shifted_by_kilometres_moves_the_same_and_a_settled_one_stays_pu
         si = Simulator(mi, settled, dt=0.02)
         si.advance(0.2)
         assert si.rejections == 0 and np.abs(si.state.q - settled.q).max() < 1e-2 * np.abs(d0).max(), integrator
+
+
+def test_projection_fallback_rescues_an_indefinite_exact_hessian_and_only_where_one_is_kept(monkeypatch):
+    """Fallback 2: a fresh factor of an exact Hessian that gives no descent direction is rebuilt strictly PSD once."""
+    outcomes = {}
+    for exact in (True, False):
+        m = swatch()
+        true_hessian = m.hessian
+        asked = []
+
+        def hessian(q, ctx, psd=False, timers=None):
+            asked.append(psd)
+            H = true_hessian(q, ctx, psd=psd, timers=timers)
+            if psd == "strict":
+                return H
+            return H - 1e6 * sp.identity(H.shape[0], format="csr")   # M + h^2 H negative definite: an ascent direction
+
+        monkeypatch.setattr(m, "hessian", hessian)
+        object.__setattr__(m, "exact_hessian", exact)
+        data = SolverData(m)
+        _, info = step(m, pulled(m, 1.002), 0.01, data)
+        outcomes[exact] = info, asked
+    (rescued, asked_exact), (failed, asked_projected) = outcomes[True], outcomes[False]
+    assert rescued.ok, (rescued.reason, asked_exact)
+    assert "strict" in asked_exact
+    assert not failed.ok and failed.reason == "Newton direction is not a descent direction"
+    assert "strict" not in asked_projected

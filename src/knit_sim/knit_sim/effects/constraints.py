@@ -26,7 +26,8 @@ class Bindings(ConstraintEffect):
     name = "bindings"
 
     def __init__(self, model, row_offsets, point_index, weight, rest_tolerance: float = 1e-9, sliding: bool = False,
-                 friction: float = 0.3, contact_yarn_a=None, contact_segment_a=None, contact_u_a=None, **_springs):
+                 friction: float = 0.3, held_slides: bool = False, contact_yarn_a=None, contact_segment_a=None,
+                 contact_u_a=None, contact_yarn_b=None, contact_segment_b=None, contact_u_b=None, **_springs):
         off, idx, w, row = rows_from_offsets(self.name, row_offsets, point_index, weight, model, "")
         n = off.size - 1
         self.G = sp.csr_matrix((w, (row, idx)), shape=(n, model.n_points))
@@ -42,8 +43,11 @@ class Bindings(ConstraintEffect):
             if n and np.any(sizes != sizes[0]):
                 raise ModelError("bindings: sliding needs rows of equal length (contact point + frame)")
             k = int(sizes[0]) if n else 9
+            held = (contact_yarn_b, contact_segment_b, contact_u_b) if held_slides else None
             self.slider = Slider(model, idx.reshape(n, k), w.reshape(n, k), contact_yarn_a, contact_segment_a,
-                                 contact_u_a, float(friction))
+                                 contact_u_a, float(friction), held)
+            if held is not None:
+                self.G = self.slider.matrix(model.n_points)
 
     def without_rows(self, drop: np.ndarray) -> "Bindings":
         """This binding set without the rows `drop` (bool per row): rows among clamped points only are implied by
@@ -58,9 +62,8 @@ class Bindings(ConstraintEffect):
     def slid(self, sigma, n_points: int) -> "Bindings":
         """This binding set with its contact points moved to sigma (sliding): a new effect, this one unchanged."""
         new = copy.copy(self)
-        new.slider = copy.copy(self.slider)
-        new.slider.sigma = np.asarray(sigma, dtype=float)
-        new.G = self.slider.matrix(new.slider.sigma, n_points)
+        new.slider = self.slider.with_sigma(sigma)
+        new.G = new.slider.matrix(n_points)
         return new
 
     def target(self, t):

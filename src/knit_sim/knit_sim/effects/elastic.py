@@ -68,7 +68,7 @@ class Stretching(_SegmentEffect):
 
     def hessian(self, q, ctx, psd=False):
         a, eps = self.strain(q)
-        e = np.maximum(eps, 0.0) if psd and not self.exact else eps
+        e = np.maximum(eps, 0.0) if psd and (not self.exact or psd == "strict") else eps
         Ha = self.kS[..., None, None] * (np.einsum("sgi,sgj->sgij", a, a) / self.a0sq[..., None, None]
                                          + e[..., None, None] * np.eye(3))
         return self._assemble(_tangent_hessian_blocks(self.quad.W1, Ha))

@@ -1,6 +1,6 @@
 # Uniaxial tensile test of plain jersey, wale direction (along the wales): bottom row clamped, top row pulled along +y
 # at 1 mm/s, out to 20 % strain and back. (The course direction -- the same sample clamped at its edge wales -- is
-# run by `knit bench fabric`; it buckles across the pull and does not yet run 120 s without rejected steps.)
+# run by `knit bench fabric`.)
 # The pull is quasi-static (the fabric relaxes far faster). Yarn and loop size are those of a pearl cotton 3/2
 # jersey (Singal et al. 2024: yarn diameter about 1.3 mm). `knit bench fabric` runs it with sliding off and on and
 # compares force per width with the measured curves.
@@ -22,7 +22,7 @@ effects:
   - bending
   - damping: {relaxation_time: 1.0e-3}
   - air_drag: {rate: 5.0}
-  - bindings: {sliding: true, friction: 0.3}
+  - bindings: {sliding: true, friction: 0.3, held_slides: true}   # both yarns slide past each contact
   - orientation_springs
   - pins: {select: bottom_row}
   - prescribed_motion: {select: top_row, velocity: [0.0, 1.0e-3, 0.0], mode: back_and_forth, period: 7.8}  # m/s, s: out to 20 % strain and back
