@@ -31,9 +31,10 @@ MAX_STRAIN = {"course": 0.55, "wale": 0.25}     # the measured tests went to 0.6
 
 
 def tensile(direction: str, sliding: bool, friction: float, max_strain: float, size, every: float, budget_s,
-            progress) -> dict:
-    """One tensile run: {'strain': [...], 'fw': [...] N/mm, 'note', 'wall', 'rejections', 'rebinds'}."""
-    from knit_sim.scene import load_scene
+            progress, contact: float = 0.0, smoothing: float = 0.0) -> dict:
+    """One tensile run: {'strain': [...], 'fw': [...] N/mm, 'note', 'wall', 'rejections', 'rebinds'}.
+    contact > 0 adds yarn-yarn contact of that stiffness (N/m)."""
+    from knit_sim.scene import EffectSpec, load_scene
     scene = load_scene("tensile_jersey_wale")
     effects = []
     for e in scene.effects:
@@ -48,7 +49,11 @@ def tensile(direction: str, sliding: bool, friction: float, max_strain: float, s
         if e.name == "pins" and direction == "course":
             p.update(select="left_column")
         effects.append(dataclasses.replace(e, params=p))
-    scene = dataclasses.replace(scene, effects=tuple(effects))
+    integrator = dict(scene.integrator)
+    if contact > 0:
+        effects.append(EffectSpec("contact", {"stiffness": float(contact), "smoothing": float(smoothing)}))
+        integrator["max_newton"] = 16     # contact pairs come and go: Newton converges linearly, give it iterations
+    scene = dataclasses.replace(scene, effects=tuple(effects), integrator=integrator)
     fields = common.pattern_fields(scene, size)
     out = {"strain": [0.0], "fw": [0.0], "note": "", "rejections": 0, "rebinds": 0}
     t0 = time.perf_counter()
@@ -94,6 +99,10 @@ def add_arguments(p):
                    "(--quick: 4)")
     p.add_argument("--budget", type=float, default=None, help="wall-time budget per run, s (default 900; "
                    "--quick 20)")
+    p.add_argument("--contact", type=float, default=0.0, help="yarn-yarn contact stiffness, N/m (default 0: "
+                   "no contact, as the scene)")
+    p.add_argument("--smoothing", type=float, default=3e-4, help="contact smoothing, m (with --contact)")
+    p.add_argument("--directions", default="course,wale", help="comma-separated: course, wale (a fit runs one)")
     p.add_argument("--data", default="pearl cotton 3/2", choices=sorted(MEASURED),
                    help="measured curves to compare with (the scenes' yarn is a pearl cotton 3/2)")
 
@@ -104,19 +113,26 @@ def run(args, argv) -> int:
     budget_s = args.budget or (20.0 if quick else 900.0)
     rep = common.Report("fabric", args.out, argv)
     runs = {}
-    for direction in ("course", "wale"):
+    directions = [d.strip() for d in args.directions.split(",") if d.strip()]
+    if not directions or set(directions) - {"course", "wale"}:
+        raise SystemExit(f"knit bench fabric: --directions takes course and/or wale, got {args.directions!r}")
+    for direction in directions:
         for sliding in (False, True):
             label = f"{direction}, sliding {'on' if sliding else 'off'}"
             rep.progress(label)
             max_strain = 0.05 if quick else MAX_STRAIN[direction]
             runs[(direction, sliding)] = res = tensile(direction, sliding, args.friction, max_strain, size,
-                                                       0.1 if quick else 0.5, budget_s, rep.progress)
+                                                       0.1 if quick else 0.5, budget_s, rep.progress, args.contact,
+                                                       args.smoothing)
             rep.progress(f"  {label}: to {100 * res['strain'][-1]:.0f} % strain in {res['wall']:.0f} s, "
                          f"{res['rejections']} rejected steps, {res['rebinds']} re-bindings {res['note']}")
 
     data = MEASURED[args.data]
     fig, axes = common.new_figure(2, 1, width=5.0)
     for ax, direction in zip(axes[0], ("course", "wale")):
+        if direction not in directions:
+            ax.set_visible(False)
+            continue
         for sliding, style in ((False, "--"), (True, "-")):
             res = runs[(direction, sliding)]
             ax.plot(100 * np.asarray(res["strain"]), res["fw"], style,
@@ -143,7 +159,7 @@ def run(args, argv) -> int:
         ["direction", "sliding", "10 %", "20 %", "50 %", "÷ meas. 10 %", "÷ meas. 20 %", "÷ meas. 50 %",
          "rejected steps", "re-bindings", "wall (s)", "note"], rows))
     ratios = []
-    for sliding in (False, True):
+    for sliding in (False, True) if len(directions) == 2 else ():
         c, w = runs[("course", sliding)], runs[("wale", sliding)]
         for s in STRAINS[:2]:
             vc, vw = at(c, s), at(w, s)
@@ -152,8 +168,9 @@ def run(args, argv) -> int:
             for name, c in MEASURED.items()]
     rep.section("## Wale / course force ratio\n\n" + rep.table(["sliding", "strain", "ours"], ratios)
                 + "\nMeasured (10 %, 20 %): " + "; ".join(meas) + ".\n")
-    c = runs[("course", True)]
-    rep.section(f"Sample: {c['points']} control points, {1e3 * c['length']:.1f} mm between the course clamps, "
-                f"{1e3 * c['width']:.1f} mm wide; friction {args.friction}.\n")
+    c = runs[(directions[0], True)]
+    contact = f"yarn-yarn contact {args.contact:g} N/m" if args.contact > 0 else "no yarn-yarn contact"
+    rep.section(f"Sample: {c['points']} control points, {1e3 * c['length']:.1f} mm between the {directions[0]} "
+                f"clamps, {1e3 * c['width']:.1f} mm wide; friction {args.friction}; {contact}.\n")
     rep.finish()
     return 0

@@ -66,11 +66,12 @@ def cross(n, x, y, z=0.0):
     return np.stack([np.full(n, x), np.full(n, y), t], 1)
 
 
-def contact_model(gap):
+def contact_model(gap, smoothing=0.0):
     r = 2e-4
     a = Yarn(line(12, z=0.0), 0.5, r, 1e-4)
     b = Yarn(cross(12, 0.005, 2 * r + gap), 0.5, r, 1e-4)
-    return Model([a, b], Material(EA=10.0, EI=1e-6), [{"name": "contact", "stiffness": 1e3}]), r
+    return Model([a, b], Material(EA=10.0, EI=1e-6),
+                 [{"name": "contact", "stiffness": 1e3, "smoothing": smoothing}]), r
 
 
 def test_contact_force_is_energy_gradient_and_repels():
@@ -85,6 +86,33 @@ def test_contact_force_is_energy_gradient_and_repels():
     dq = 1e-9 * np.random.default_rng(0).standard_normal(q.shape)
     E2, _, _ = m.evaluate(q + dq, ctx)
     assert E2 - E == pytest.approx(-np.sum(F * dq), rel=1e-3)
+
+
+def test_smoothed_contact_is_c2_at_touch_and_its_force_and_stiffness_are_derivatives():
+    from knit_sim.effects.contact import Contact
+    m, r = contact_model(0.0)
+    c = Contact(m, stiffness=1e3, smoothing=5e-5)
+    pen = np.array([0.0, 1e-5, 5e-5 - 1e-12, 5e-5 + 1e-12, 2e-4])
+    e, f, k = c._law(pen)
+    assert e[0] == f[0] == k[0] == 0.0                      # touching: no energy, force or stiffness jump
+    assert e[2] == pytest.approx(e[3], rel=1e-6) and f[2] == pytest.approx(f[3], rel=1e-6) \
+        and k[2] == pytest.approx(k[3], rel=1e-6)           # continuous where the cubic meets the quadratic
+    h = 1e-9
+    for p in (1e-5, 1.2e-4):
+        (e0, f0, k0), (e1, f1, k1) = c._law(np.array([p - h])), c._law(np.array([p + h]))
+        assert (e1 - e0)[0] / (2 * h) == pytest.approx(c._law(np.array([p]))[1][0], rel=1e-5)
+        assert (f1 - f0)[0] / (2 * h) == pytest.approx(c._law(np.array([p]))[2][0], rel=1e-5)
+    # the model's force is the gradient of its energy with smoothing too
+    ms, _ = contact_model(0.0, smoothing=5e-5)
+    q = ms.disc.rest_q.copy()
+    q[12:, 1] -= 3e-5                                       # shallow: inside the cubic start
+    ctx = StepContext.explicit(0.0, 0 * q)
+    E, F, _ = ms.evaluate(q, ctx)
+    assert E > 0
+    dq = 1e-10 * np.random.default_rng(1).standard_normal(q.shape)
+    E2, _, _ = ms.evaluate(q + dq, ctx)
+    assert E2 - E == pytest.approx(-np.sum(F * dq), rel=1e-3)
+    assert E < m.evaluate(q, ctx)[0]                        # softer than the plain law at a shallow touch
 
 
 def test_contact_prevents_interpenetration_when_falling():

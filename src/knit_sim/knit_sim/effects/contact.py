@@ -16,13 +16,19 @@ class Contact(Effect):
     """Yarn-yarn penalty contact on sample points of the splines: for sample pairs closer than r_a + r_b,
     E = 0.5 k (r_a + r_b - d)^2 (k in N/m). Candidate pairs from scipy.spatial.cKDTree.query_pairs each
     evaluation; pairs on the same yarn within `exclude_neighbors` segments and pairs already overlapping at
-    rest (bound contacts, handled by bindings) are skipped. Hessian: Gauss-Newton k n n^T per pair."""
+    rest (bound contacts, handled by bindings) are skipped. Hessian: Gauss-Newton k n n^T per pair.
+
+    smoothing = delta > 0 (m) starts the law cubically: E = k pen^3 / (6 delta) below pen = delta, then quadratic
+    with the same energy, force and stiffness at delta. The energy is then C2 (its Hessian does not jump when a
+    pair touches), which Newton needs when many pairs come and go within a step; delta = 0 is the plain law."""
 
     name = "contact"
 
-    def __init__(self, model, stiffness: float, samples_per_segment: int = 3, exclude_neighbors: int = 2):
+    def __init__(self, model, stiffness: float, samples_per_segment: int = 3, exclude_neighbors: int = 2,
+                 smoothing: float = 0.0):
         self.model = model
         self.k = nonneg(self.name, "stiffness", stiffness)
+        self.delta = nonneg(self.name, "smoothing", smoothing)
         d = model.disc
         ns = int(samples_per_segment)
         if ns < 1:
@@ -74,19 +80,30 @@ class Contact(Effect):
         n = dvec / np.maximum(dist, 1e-300)[:, None]
         return pr, n, pen, dist
 
+    def _law(self, pen):
+        """(energy, force magnitude, stiffness) per pair of penetration pen (m)."""
+        k, d = self.k, self.delta
+        if d <= 0:
+            return 0.5 * k * pen ** 2, k * pen, np.full_like(pen, k)
+        soft = pen < d
+        e = np.where(soft, k * pen ** 3 / (6 * d), k * (0.5 * pen ** 2 - 0.5 * d * pen + d * d / 6))
+        f = np.where(soft, k * pen ** 2 / (2 * d), k * (pen - 0.5 * d))
+        return e, f, np.where(soft, k * pen / d, k)
+
     def energy(self, q, t=0.0):
         pr, n, pen, _ = self._geometry(q)
-        return 0.0 if pr.size == 0 else 0.5 * self.k * float(np.sum(pen ** 2))
+        return 0.0 if pr.size == 0 else float(np.sum(self._law(pen)[0]))
 
     def evaluate(self, q, ctx, F):
         pr, n, pen, _ = self._geometry(q)
         if pr.size == 0:
             return 0.0
-        f = (self.k * pen)[:, None] * n                     # force on sample i (pushes apart), -f on j
+        e, fm, _ = self._law(pen)
+        f = fm[:, None] * n                                 # force on sample i (pushes apart), -f on j
         i, j = pr[:, 0], pr[:, 1]
         F += scatter_points(self.sidx[i], self.W[i][:, :, None] * f[:, None, :], self.N)
         F -= scatter_points(self.sidx[j], self.W[j][:, :, None] * f[:, None, :], self.N)
-        return 0.5 * self.k * float(np.sum(pen ** 2))
+        return float(np.sum(e))
 
     def hessian(self, q, ctx, psd=False):
         pr, n, pen, _ = self._geometry(q)
@@ -96,7 +113,7 @@ class Contact(Effect):
         i, j = pr[:, 0], pr[:, 1]
         pts = np.concatenate([self.sidx[i], self.sidx[j]], axis=1)              # (P, 8)
         w = np.concatenate([self.W[i], -self.W[j]], axis=1)                      # (P, 8)
-        nn = self.k * np.einsum("pi,pj->pij", n, n)
+        nn = self._law(pen)[2][:, None, None] * np.einsum("pi,pj->pij", n, n)
         blocks = np.einsum("pk,pl,pij->pklij", w, w, nn)
         r, c = block_pattern(pts)
         return sp.csr_matrix((blocks.ravel(), (r.ravel(), c.ravel())), shape=(n3, n3))
