@@ -19,8 +19,8 @@ The step minimizes the incremental potential
   2 max_newton iterations per attempt.
 - Projection (fallback 2): where an effect keeps its exact, indefinite Hessian (stretching with hessian: exact,
   for Newton through a buckling fabric) and the direction from a fresh factor is still no descent direction, the
-  Hessian is rebuilt with every part projected PSD (psd="strict"), which always gives one, and stays so for the rest
-  of the attempt.
+  Hessian is rebuilt at that iterate with every part projected PSD (psd="strict"), which always gives one; the next
+  refresh is exact again (quadratic convergence where the exact Hessian is definite).
 - Failure (fallback 3): the attempt returns a reason; the caller (Simulator) halves dt.
 """
 from __future__ import annotations
@@ -205,7 +205,7 @@ def minimize(model, data: SolverData, ctx, xhat, q0, c, report: NewtonReport):
 
     kkt = data.kkt_for(ctx.h_e, q0, ctx)
     refreshed = False            # the factor was rebuilt at the current iterate (no new information until it moves)
-    strict = False               # fallback 2 taken in this attempt
+    strict = False               # the current factor is fallback 2's (projected at this iterate)
     budget_total = 2 * opt.max_newton
     always = opt.refresh == "always"
 
@@ -234,7 +234,7 @@ def minimize(model, data: SolverData, ctx, xhat, q0, c, report: NewtonReport):
             return x, parts
     while report.iterations < budget_total:
         if always and report.iterations > 0:
-            kkt = data.refresh(ctx.h_e, x, ctx, strict=strict)
+            kkt = data.refresh(ctx.h_e, x, ctx)
         dx = kkt.solve(r)
         slope = float(np.sum(r * dx))
         if not np.isfinite(slope):
@@ -267,11 +267,11 @@ def minimize(model, data: SolverData, ctx, xhat, q0, c, report: NewtonReport):
             if refreshed or opt.refresh == "never":
                 report.reason = "line search failed" if slope < 0 else "Newton direction is not a descent direction"
                 return None, None
-            kkt, refreshed = data.refresh(ctx.h_e, x, ctx, strict=strict), True
+            kkt, refreshed = data.refresh(ctx.h_e, x, ctx), True
             report.refreshes += 1
             prev = None
             continue
-        refreshed = False
+        refreshed = strict = False
         x, phi, r, parts, noise = xn, phin, rn, partsn, noisen
         report.iterations += 1
         data.counters["newton_iterations"] += 1
@@ -290,7 +290,7 @@ def minimize(model, data: SolverData, ctx, xhat, q0, c, report: NewtonReport):
         hopeless = theta < 1 and eta * moved * theta ** max(opt.max_newton - report.iterations, 0) > \
             opt.rtol * norm(x - q0) + atol
         if (theta >= 1 or theta > opt.slow_ratio or hopeless) and opt.refresh == "slow":
-            kkt, refreshed = data.refresh(ctx.h_e, x, ctx, strict=strict), True
+            kkt, refreshed = data.refresh(ctx.h_e, x, ctx), True
             report.refreshes += 1
             prev = None
     last = report.increments[-1] if report.increments else float("nan")
