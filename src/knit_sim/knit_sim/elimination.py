@@ -46,9 +46,10 @@ class Elimination:
         return int(self.masters.size)
 
     def particular(self, viol: np.ndarray, n_points: int) -> np.ndarray:
-        """d0 (N, 3) with G d0 = viol (m, 3): only slaves move."""
-        d0 = np.zeros((n_points, 3))
-        d0[self.slaves] = self.Gs_inv @ np.asarray(viol, dtype=float)
+        """d0 (N, k) with G d0 = viol (m, k; k = 3, or 3 per right-hand side): only slaves move."""
+        viol = np.asarray(viol, dtype=float)
+        d0 = np.zeros((n_points, viol.shape[1]))
+        d0[self.slaves] = self.Gs_inv @ viol
         return d0
 
     def reduce(self, J: sp.spmatrix) -> sp.csc_matrix:

@@ -156,19 +156,24 @@ class KKTFactor:
 
     def solve(self, r, viol=None):
         """dx (N,3) of [[J, G^T], [G, 0]] [dx; mu] = [-r; viol] (viol: c - G x, (m,3), or None for 0)."""
+        return self.solve_batch(np.asarray(r)[..., None], None if viol is None else np.asarray(viol)[..., None])[..., 0]
+
+    def solve_batch(self, r, viol=None):
+        """solve() for c right-hand sides at once: r (N,3,c), viol (m,3,c) or None; dx (N,3,c)."""
+        c = r.shape[-1]
         if self.elim is not None:
-            rhs = r.ravel()
+            rhs = r.reshape(3 * self.n, c)
             d0 = None
             if viol is not None and np.any(viol):
-                d0 = self.elim.particular(viol, self.n).ravel()
+                d0 = self.elim.particular(viol.reshape(self.m, 3 * c), self.n).reshape(3 * self.n, c)
                 rhs = rhs + self.J @ d0
             dx = self.elim.T3 @ self.data.solve(self.lu, -(self.elim.T3t @ rhs))
-            return (dx if d0 is None else dx + d0).reshape(self.n, 3)
-        rhs = -r.ravel()
+            return (dx if d0 is None else dx + d0).reshape(self.n, 3, c)
+        rhs = -r.reshape(3 * self.n, c)
         if self.m:
-            v = np.zeros(3 * self.m) if viol is None else self.s * np.asarray(viol).ravel()
+            v = np.zeros((3 * self.m, c)) if viol is None else self.s * viol.reshape(3 * self.m, c)
             rhs = np.concatenate([rhs, v])
-        return self.data.solve(self.lu, rhs)[: 3 * self.n].reshape(self.n, 3)
+        return self.data.solve(self.lu, rhs)[: 3 * self.n].reshape(self.n, 3, c)
 
 
 @dataclass

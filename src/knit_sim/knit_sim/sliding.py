@@ -25,7 +25,7 @@ import copy
 
 import numpy as np
 import scipy.sparse as sp
-from scipy.sparse.linalg import splu
+from scipy.sparse.linalg import lsqr, splu
 
 from .discretization import yarn_basis
 from .errors import ModelError
@@ -216,13 +216,14 @@ class Slider:
                 C = -np.einsum("cd,pcd->cp", sign[:, None] * tangent[r, j], dlam[:, r, :])   # df_c / d(slip p)
                 cache.update(movable=movable, C=0.5 * (C + C.T), age=0)
             cache["age"] += 1
-            A = np.eye(old.size)
-            A[np.ix_(movable, movable)] = cache["C"]
+            A = cache["C"]
         else:
             A = _chain_matrix(np.stack([s.yarn for s in self.sides], 1).ravel(), old.ravel(),
                               np.stack([s.n_seg for s in self.sides], 1).ravel(),
-                              np.stack([s.EA for s in self.sides], 1).ravel(), speed.ravel())
-        dist = _active_set(A, ft.ravel(), cone.ravel(), stuck.ravel()).reshape(old.shape)   # m along each yarn
+                              np.stack([s.EA for s in self.sides], 1).ravel(), speed.ravel())[movable][:, movable]
+        dist = np.zeros(old.size)                                                   # m along each yarn
+        dist[movable] = _active_set(A, ft.ravel()[movable], cone.ravel()[movable])
+        dist = dist.reshape(old.shape)
         cap = min(MAX_SLIP, MAX_SLIP_RATE * h)
         new = old + np.clip(RELAX * dist / np.maximum(speed, 1e-12), -cap, cap)
         new = np.clip(new, END_MARGIN, np.stack([s.n_seg for s in self.sides], 1) - END_MARGIN)
@@ -251,31 +252,41 @@ def _chain_matrix(yarn, sigma, n_seg, EA, speed):
     up = np.where(same_next[:-1], -k_next[:-1], 0.0)
     A = sp.diags([k_prev + k_next, up, up], [0, 1, -1], shape=(m, m), format="csr")
     P = sp.csr_matrix((np.ones(m), (order, np.arange(m))), shape=(m, m))       # sorted -> original order
-    return (P @ A @ P.T).toarray()
+    return (P @ A @ P.T).tocsr()
 
 
-def _active_set(A, f, cone, fixed, rounds: int = 6):
+def _active_set(A, f, cone, rounds: int = 6):
     """Slips d (m along each yarn) that bring the contacts past their Coulomb cone (|f| > cone) back onto it at
-    once, for the linearized tangential force after the slips f - A d; the others do not move this step (one that
-    these slips push out of its cone slips in the next). A slipping contact that would move against its force
-    sticks, and the rest are solved again (a few rounds)."""
-    slipping = (np.abs(f) > cone) & ~fixed
+    once, for the linearized tangential force after the slips f - A d (A dense or sparse); the others do not move
+    this step (one that these slips push out of its cone slips in the next). A slipping contact that would move
+    against its force sticks, and the rest are solved again (a few rounds)."""
+    slipping = np.abs(f) > cone
     d = np.zeros(f.size)
     for _ in range(rounds):
         if not slipping.any():
             return np.zeros(f.size)
         S = np.flatnonzero(slipping)
-        AS, b = A[np.ix_(S, S)], np.sign(f[S]) * (np.abs(f[S]) - cone[S])
+        b = np.sign(f[S]) * (np.abs(f[S]) - cone[S])
         d = np.zeros(f.size)
-        try:
-            d[S] = np.linalg.solve(AS, b)
-        except np.linalg.LinAlgError:               # a contact whose slip nothing resists: least squares
-            d[S] = np.linalg.lstsq(AS, b, rcond=1e-12)[0]
+        d[S] = _solve(A[S][:, S], b)
         back = slipping & (d * np.sign(f) < 0)
         if not back.any():
             break
         slipping &= ~back
     return d
+
+
+def _solve(A, b):
+    """A x = b; where nothing resists a slip (A singular), least squares."""
+    if sp.issparse(A):
+        try:
+            return splu(A.tocsc()).solve(b)
+        except RuntimeError:
+            return lsqr(A, b, atol=1e-14, btol=1e-14)[0]
+    try:
+        return np.linalg.solve(A, b)
+    except np.linalg.LinAlgError:
+        return np.linalg.lstsq(A, b, rcond=1e-12)[0]
 
 
 def constraint_multipliers(model, q, v, t, aux, cache: dict) -> np.ndarray:
@@ -304,15 +315,7 @@ def fabric_response(model, kkt, row: int, n: int, cache: dict):
         c = E.shape[0]
         viol = np.zeros((m, 3, c))
         viol[row:row + n] = -np.moveaxis(E, 0, -1)                               # (m, 3, c): c - G x
-        V = viol.reshape(m, 3 * c)
-        if kkt.elim is not None:
-            d0 = np.zeros((N, 3 * c))
-            d0[kkt.elim.slaves] = kkt.elim.Gs_inv @ V
-            d0 = d0.reshape(3 * N, c)
-            dx = kkt.elim.T3 @ kkt.data.solve(kkt.lu, -(kkt.elim.T3t @ (kkt.J @ d0))) + d0
-        else:
-            rhs = np.concatenate([np.zeros((3 * N, c)), kkt.s * viol.reshape(3 * m, c)])
-            dx = kkt.data.solve(kkt.lu, rhs)[:3 * N]
+        dx = kkt.solve_batch(np.zeros((N, 3, c)), viol).reshape(3 * N, c)
         # the constraints hold the fabric displaced by dx: their force changes by +J dx / h^2
         F = -(kkt.J @ dx).reshape(N, 3 * c) / h2
         lam = multipliers_for(model, F, cache)                                     # (m, 3 c)

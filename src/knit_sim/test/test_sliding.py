@@ -3,6 +3,7 @@ a frictionless one slides and the constraints still hold; the Coulomb cone, the 
 change and the yarn-end limit of one contact."""
 import numpy as np
 import pytest
+import scipy.sparse as sp
 
 import knit_geometry as kg
 import knit_topology as kt
@@ -90,6 +91,13 @@ def test_the_coulomb_cone_decides_stick_or_slip_and_the_slip_is_return_mapped():
     moved = (s.slip(q, outside) - s.sigma)[:, 0]
     assert np.all(moved > 0)                         # the contact point moves along the force's tangential part
     assert np.all(s.slip(q, -outside) - s.sigma < 0)
+    held = np.zeros(r.model.n_points, dtype=bool)
+    held[a.points(a.sigma)[0]] = True                # a clamp on the first contact's points
+    clamped = (s.slip(q, outside, held=held) - s.sigma)[:, 0]
+    assert clamped[0] == 0 and clamped.max() > 0          # a clamped contact never moves; the others still slip,
+    touches = held[a.points(a.sigma)].any(axis=1) | held[a.points(a.sigma + moved)].any(axis=1) | \
+        held[s.frame_idx].any(axis=1)
+    assert np.array_equal(clamped == 0, touches)         # all but those that touch a clamp, or would slide onto one
     # return mapping (no fabric response given: along the yarn alone): a small excess, 1 mN, is taken up at once,
     # every contact's tangential force after the slips, through the yarn between the contacts, on its cone
     speed = np.linalg.norm(d1, axis=1)
@@ -171,12 +179,11 @@ def test_held_slides_needs_where_the_contact_is_on_the_held_yarn():
 def test_the_slips_return_every_slipping_contact_to_its_cone_at_once():
     # two contacts coupled through the yarn between them (A: force change per unit slip)
     A = np.array([[2.0, -1.0], [-1.0, 2.0]])
-    d = sliding._active_set(A, np.array([1.0, 0.1]), np.array([0.5, 0.5]), np.zeros(2, bool))
-    assert d[1] == 0 and d[0] == pytest.approx(0.25)                   # the one past its cone moves, onto it
-    d = sliding._active_set(A, np.array([1.0, -0.9]), np.array([0.5, 0.5]), np.zeros(2, bool))
-    assert np.allclose(np.array([1.0, -0.9]) - A @ d, [0.5, -0.5])     # both on their cones, in one solve
-    d = sliding._active_set(A, np.array([1.0, -0.9]), np.array([0.5, 0.5]), np.array([False, True]))
-    assert d[1] == 0 and d[0] == pytest.approx(0.25)                   # a clamped contact never moves
+    for M in (A, sp.csr_matrix(A)):                                       # the fabric's (dense) or the chain's
+        d = sliding._active_set(M, np.array([1.0, 0.1]), np.array([0.5, 0.5]))
+        assert d[1] == 0 and d[0] == pytest.approx(0.25)               # the one past its cone moves, onto it
+        d = sliding._active_set(M, np.array([1.0, -0.9]), np.array([0.5, 0.5]))
+        assert np.allclose(np.array([1.0, -0.9]) - A @ d, [0.5, -0.5])  # both on their cones, in one solve
 
 
 def _pull_force(speed, bindings, monkeypatch=None, chain=False):
