@@ -19,7 +19,7 @@ from knit_sim.runner import SimRunner
 from knit_sim.scene import load_scene
 
 
-def scene_for(name, to_mm, bindings, exact=False, integrator=None):
+def scene_for(name, to_mm, bindings, exact=False, integrator=None, pointwise=None):
     scene = load_scene(name)
     effects = []
     for e in scene.effects:
@@ -28,6 +28,8 @@ def scene_for(name, to_mm, bindings, exact=False, integrator=None):
             p.update(bindings)
         if e.name == "stretching" and exact:
             p.update(hessian="exact")
+        if e.name == "stretching" and pointwise is not None:
+            p.update(pointwise=pointwise)
         if e.name == "prescribed_motion" and to_mm:
             p.update(mode="linear")
             p.pop("period", None)
@@ -48,10 +50,12 @@ def main():
     ap.add_argument("--to", type=float, default=None, help="mm: pull out in a straight line to this extension")
     ap.add_argument("--bindings", type=json.loads, default=None, help="JSON: binding parameters to override")
     ap.add_argument("--exact", action="store_true", help="stretching keeps its exact Hessian (Newton through buckling)")
+    ap.add_argument("--pointwise", type=float, default=None, help="stretching's pointwise share (0.003: mean-strain "
+                    "stretching, no locking)")
     ap.add_argument("--integrator", type=json.loads, default=None, help="JSON: integrator settings to override")
     ap.add_argument("--csv", default="force_extension.csv")
     args = ap.parse_args()
-    scene = scene_for(args.scene, args.to, args.bindings, args.exact, args.integrator)
+    scene = scene_for(args.scene, args.to, args.bindings, args.exact, args.integrator, args.pointwise)
     topo = kt.load_named(scene.pattern["tying"])
     rest = kg.build_rest_state(topo, kg.GeometryParams(**scene.geometry))
     runner = SimRunner(scene)

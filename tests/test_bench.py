@@ -78,3 +78,13 @@ def test_realtime_compares_integrators_and_refuses_an_unknown_one(tmp_path, chil
     assert "\nimplicit_euler, dt 0.05 s" in md
     proc = subprocess.run(cmd + ["rk4"], env=child_env(MPLBACKEND="Agg"), capture_output=True, text=True, timeout=60)
     assert proc.returncode == 2 and "rk4" in proc.stderr
+
+
+def test_fabric_bending_replaces_the_scenes_yarn_stiffness():
+    """`knit bench fabric --bending EI`: the fit parameter reaches the model (a loop-bending fabric carries about
+    EI-proportional force at small strain: measured 3.9x for 4x EI on the 8x8)."""
+    from knit_bench.fabric import at, tensile
+    runs = [tensile("course", True, 0.3, 0.03, 4, 0.05, 60.0, lambda msg: None, bending=ei) for ei in (5e-8, 2e-7)]
+    assert all(not r["note"] for r in runs), [r["note"] for r in runs]
+    soft, stiff = (at(r, 0.03) for r in runs)
+    assert soft > 0 and stiff > 2.5 * soft

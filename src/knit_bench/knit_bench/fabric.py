@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import dataclasses
 import time
+from typing import Optional
 
 import numpy as np
 
@@ -31,11 +32,13 @@ MAX_STRAIN = {"course": 0.55, "wale": 0.25}     # the measured tests went to 0.6
 
 
 def tensile(direction: str, sliding: bool, friction: float, max_strain: float, size, every: float, budget_s,
-            progress, contact: float = 0.0, smoothing: float = 0.0) -> dict:
+            progress, contact: float = 0.0, smoothing: float = 0.0, bending: Optional[float] = None) -> dict:
     """One tensile run: {'strain': [...], 'fw': [...] N/mm, 'note', 'wall', 'rejections', 'rebinds'}.
-    contact > 0 adds yarn-yarn contact of that stiffness (N/m)."""
+    contact > 0 adds yarn-yarn contact of that stiffness (N/m); bending replaces the scene's EI (N m^2)."""
     from knit_sim.scene import EffectSpec, load_scene
     scene = load_scene("tensile_jersey_wale")
+    if bending is not None:
+        scene = dataclasses.replace(scene, material={**scene.material, "EI": float(bending)})
     effects = []
     for e in scene.effects:
         p = dict(e.params)
@@ -102,6 +105,8 @@ def add_arguments(p):
     p.add_argument("--contact", type=float, default=0.0, help="yarn-yarn contact stiffness, N/m (default 0: "
                    "no contact, as the scene)")
     p.add_argument("--smoothing", type=float, default=3e-4, help="contact smoothing, m (with --contact)")
+    p.add_argument("--bending", type=float, default=None, help="yarn bending stiffness EI, N m^2, in place of "
+                   "the scene's (the data set does not give it: a fit parameter)")
     p.add_argument("--directions", default="course,wale", help="comma-separated: course, wale (a fit runs one)")
     p.add_argument("--data", default="pearl cotton 3/2", choices=sorted(MEASURED),
                    help="measured curves to compare with (the scenes' yarn is a pearl cotton 3/2)")
@@ -123,7 +128,7 @@ def run(args, argv) -> int:
             max_strain = 0.05 if quick else MAX_STRAIN[direction]
             runs[(direction, sliding)] = res = tensile(direction, sliding, args.friction, max_strain, size,
                                                        0.1 if quick else 0.5, budget_s, rep.progress, args.contact,
-                                                       args.smoothing)
+                                                       args.smoothing, args.bending)
             rep.progress(f"  {label}: to {100 * res['strain'][-1]:.0f} % strain in {res['wall']:.0f} s, "
                          f"{res['rejections']} rejected steps, {res['rebinds']} re-bindings {res['note']}")
 
@@ -170,7 +175,9 @@ def run(args, argv) -> int:
                 + "\nMeasured (10 %, 20 %): " + "; ".join(meas) + ".\n")
     c = runs[(directions[0], True)]
     contact = f"yarn-yarn contact {args.contact:g} N/m" if args.contact > 0 else "no yarn-yarn contact"
+    from knit_sim.scene import load_scene
+    ei = args.bending if args.bending is not None else load_scene("tensile_jersey_wale").material["EI"]
     rep.section(f"Sample: {c['points']} control points, {1e3 * c['length']:.1f} mm between the {directions[0]} "
-                f"clamps, {1e3 * c['width']:.1f} mm wide; friction {args.friction}; {contact}.\n")
+                f"clamps, {1e3 * c['width']:.1f} mm wide; friction {args.friction}; {contact}; EI {ei:g} N m^2.\n")
     rep.finish()
     return 0

@@ -37,8 +37,10 @@ def fd_check(m, q, ctx, rtol=1e-5):
 
 
 @pytest.mark.parametrize("basis", ["catmull_rom", "uniform_bspline"])
-def test_stretching_gradient_and_hessian(basis):
-    m, q, _ = curved_model(["stretching"], basis)
+@pytest.mark.parametrize("pointwise", [None, 0.0, 0.3, 1.0])
+def test_stretching_gradient_and_hessian(basis, pointwise):
+    spec = "stretching" if pointwise is None else {"name": "stretching", "pointwise": pointwise}
+    m, q, _ = curved_model([spec], basis)
     fd_check(m, q, StepContext.explicit(0.0, np.zeros_like(q)))
 
 

@@ -58,6 +58,42 @@ def test_an_effect_not_named_costs_nothing():
     assert [e.name for e in m.effects] == ["gravity"] and m.constraints == [] and m.n_constraints == 0
 
 
+@pytest.mark.parametrize("value", [-0.1, 1.5, float("nan")])
+def test_stretching_pointwise_share_is_a_fraction(value):
+    with pytest.raises(MaterialError, match="pointwise"):
+        Model([Yarn(line(), 0.5, 1e-4, 1e-4)], Material(EA=1, EI=1e-6), [{"name": "stretching", "pointwise": value}])
+
+
+def curved(n=10):
+    s = np.linspace(0, 1, n)
+    return np.stack([0.01 * np.cos(3 * s), 0.01 * np.sin(3 * s), 0.004 * s], 1)
+
+
+@pytest.mark.parametrize("pointwise", [0.0, 0.003, 0.5, 1.0])
+def test_uniform_stretch_costs_the_same_whatever_the_pointwise_share(pointwise):
+    """Every Gauss point has the segment's strain under a uniform stretch, so the mean-strain energy equals the
+    pointwise one: 0.5 EA eps^2 L with the Green-Lagrange eps of the stretch."""
+    pts = curved()
+    m = Model([Yarn(pts, 0.5, 1e-4, 1e-4)], Material(EA=7.0, EI=1e-6),
+              [{"name": "stretching", "pointwise": pointwise}])
+    L = float(np.sum(m.disc.dl))
+    lam = 1.01
+    eps = 0.5 * (lam ** 2 - 1)
+    assert m.effects[0].energy(lam * pts) == pytest.approx(0.5 * 7.0 * eps ** 2 * L, rel=1e-12)
+
+
+def test_the_default_stretching_is_the_pointwise_law_bit_for_bit():
+    pts = curved()
+    q = pts + 1e-4 * np.random.default_rng(1).standard_normal(pts.shape)
+    ms = [Model([Yarn(pts, 0.5, 1e-4, 1e-4)], Material(EA=7.0, EI=1e-6), [spec])
+          for spec in ("stretching", {"name": "stretching", "pointwise": 1.0})]
+    assert ms[0].effects[0].beta == 1.0
+    ctx = StepContext.explicit(0.0, np.zeros_like(q))
+    (P0, F0, _), (P1, F1, _) = (m.evaluate(q, ctx) for m in ms)
+    assert P0 == P1 and np.array_equal(F0, F1)
+    assert (ms[0].hessian(q, ctx) != ms[1].hessian(q, ctx)).nnz == 0
+
+
 def cross(n, x, y, z=0.0):
     """A yarn along z (or along y at height z when z is given) crossing line() at x."""
     t = np.linspace(-0.005, 0.005, n)

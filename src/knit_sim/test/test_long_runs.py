@@ -55,4 +55,8 @@ def test_scene_runs_its_long_duration_without_a_rejected_step(name):
     assert r.sim.rejections == 0
     assert r.sim.steps == n
     assert r.sim.h == pytest.approx(dt)
-    assert r.model.constraint_residual(r.sim.state.q, r.sim.state.t) < 1e-8
+    # against the constraints the last step was solved with: a sliding scene re-binds after each step, and the
+    # slip it has just made is not drift (mid-run it is up to ~1 mm on the tensile scene, under either law)
+    assert r.sim.last_info.constraint_residual < 1e-8
+    if r.model.sliding is None:
+        assert r.model.constraint_residual(r.sim.state.q, r.sim.state.t) < 1e-8

@@ -103,6 +103,34 @@ def test_hanging_yarn_settles_to_a_catenary():
     assert np.abs(sim.state.q[1:-1, 2] - zc).max() < 0.01 * sag
 
 
+def stiff_catenary_sag_error(stretching):
+    """A stiff yarn (EA 50 N, 10 mg/m: physical strain ~1e-6) knitted as a sine arc, 30 segments, 4 Gauss points,
+    settles between two pins; its sag against the inextensible catenary of its rest length (relative)."""
+    from scipy.optimize import brentq
+    n, D = 33, 1.0
+    x = np.linspace(0, D, n - 2)
+    pts = np.stack([x, np.zeros_like(x), -0.3 * np.sin(np.pi * x / D)], 1)
+    pts = np.vstack([2 * pts[0] - pts[1], pts, 2 * pts[-1] - pts[-2]])
+    m = Model([Yarn(pts, 0.5, 1e-3, 1e-5)], Material(EA=50.0, EI=0.0),
+              ["gravity", stretching, {"name": "air_drag", "rate": 4.0},
+               {"name": "pins", "points": [0, 1, n - 2, n - 1]}], "implicit_euler")
+    sim = Simulator(m, dt=0.02)
+    sim.advance(8.0)
+    assert m.kinetic_energy(sim.state.v) < 1e-20
+    L = float(np.sum(m.disc.dl))
+    a = brentq(lambda a: 2 * a * np.sinh(D / (2 * a)) - L, 0.05, 100.0)
+    sag = a * np.cosh(D / (2 * a)) - a
+    return -float(m.disc.position(sim.state.q)[..., 2].min()) / sag - 1
+
+
+def test_a_stiff_hanging_yarn_matches_the_catenary_with_mean_strain_stretching():
+    """At the default discretization (4 Gauss points, 30 segments) the mean-strain stretching does not lock
+    (measured: +0.31 %); the default law, the whole energy at every Gauss point, does (measured: +3.8 %: the yarn
+    cannot bend into the catenary without spurious strains of ~1e-4)."""
+    assert abs(stiff_catenary_sag_error({"name": "stretching", "pointwise": 0.003})) < 0.005
+    assert stiff_catenary_sag_error("stretching") > 0.02
+
+
 def test_clamped_yarn_tip_deflection_matches_beam_theory():
     n, L, EI = 34, 0.2, 1e-4
     pts = straight(n, L)

@@ -7,7 +7,7 @@ from typing import Optional
 import numpy as np
 
 from ..discretization import SegmentQuadrature
-from ..errors import ModelError
+from ..errors import MaterialError, ModelError
 from .base import Effect, nonneg
 
 
@@ -29,49 +29,79 @@ def _tangent_hessian_blocks(W1, Ha):
 
 
 class Stretching(_SegmentEffect):
-    """Green-Lagrange stretching: eps = (|p'|^2 - |p0'|^2) / (2 |p0'|^2) at every Gauss point,
-    E = sum 0.5 EA eps^2 dl (dl = rest arc length of the Gauss point). Quartic in q; exact for finite
-    displacements and rotation invariant. scale multiplies EA (e.g. to soften for relaxation).
-    gauss: Gauss points per segment for this energy (default 4, as the mass matrix). Fewer points soften the
-    locking of nearly inextensible yarn but 2 points leave hourglass modes (measured: BDF2's convergence order
-    drops to 1 at coarse steps), so the default stays at 4.
-    hessian: "projected" (default; compressed Gauss points lose their negative transverse stiffness, so the
+    """Green-Lagrange stretching: eps = (|p'|^2 - |p0'|^2) / (2 |p0'|^2) at every Gauss point, dl = its rest arc
+    length. Quartic in q; exact for finite displacements and rotation invariant.
+
+    E = 0.5 EA [pointwise * sum eps^2 dl + (1 - pointwise) * sum_segments eps_mean^2 l0], eps_mean the segment's
+    dl-weighted mean strain and l0 its rest length. A cubic segment cannot keep |p'| constant along a curve, so
+    taking the whole energy pointwise (pointwise 1) asks for more stretch conditions than the yarn has DoFs and
+    locks a nearly inextensible yarn (measured: a stiff catenary sagged 3.8 % short of it); the mean strain is one
+    condition per segment, as many as the yarn has axial DoFs (0.003: +0.31 %). A small pointwise share keeps the
+    parametric speed inside a segment from drifting freely (at 0 a free straight end has a zero-energy mode).
+    The default stays 1, the law every shipped figure was measured with; the tensile scene uses 0.003.
+    scale multiplies EA (e.g. to soften for relaxation). gauss: Gauss points per segment (default 4, as the mass
+    matrix).
+    hessian: "projected" (default; where the strain the transverse stiffness sees is negative it is dropped, so the
     iteration matrix is PSD) or "exact" (kept: Newton's convergence stays fast through a buckling fabric, e.g. the
     compressed wales of a course-direction tensile test, where the projected one crawls and steps get rejected)."""
 
     name = "stretching"
 
-    def __init__(self, model, scale: float = 1.0, gauss: int = 4, hessian: str = "projected"):
+    def __init__(self, model, scale: float = 1.0, gauss: int = 4, hessian: str = "projected",
+                 pointwise: float = 1.0):
         super().__init__(model)
         scale = nonneg(self.name, "scale", scale)
         if hessian not in ("projected", "exact"):
             raise ModelError(f"stretching: hessian must be 'projected' or 'exact', got {hessian!r}")
+        beta = nonneg(self.name, "pointwise", pointwise)
+        if beta > 1.0:
+            raise MaterialError(f"stretching: pointwise is a fraction of the energy (0..1), got {pointwise!r}")
         self.exact = hessian == "exact"
+        self.beta = float(beta)
         self.quad = qd = SegmentQuadrature.of(self.disc, gauss)
         self.EAdl = (scale * model.EA)[:, None] * qd.dl          # (S,G) N m
         a0 = qd.tangent(self.disc.rest_q)
         self.a0sq = np.einsum("sgd,sgd->sg", a0, a0)               # same arithmetic as strain(): eps(rest) = 0
         self.kS = self.EAdl / self.a0sq                            # (S,G) N m / (m/param)^2
+        self.wmean = qd.dl / qd.dl.sum(axis=1, keepdims=True)      # (S,G) weights of the segment mean
+        self.EAl0 = (1.0 - self.beta) * scale * model.EA * qd.dl.sum(axis=1)   # (S,) N m
 
     def strain(self, q):
         a = self.quad.tangent(q)
         return a, 0.5 * (np.einsum("sgd,sgd->sg", a, a) - self.a0sq) / self.a0sq
 
+    def _mean(self, eps):
+        return np.einsum("sg,sg->s", self.wmean, eps)
+
+    def _energy(self, eps):
+        em = self._mean(eps)
+        return 0.5 * (self.beta * float(np.sum(self.EAdl * eps * eps)) + float(np.sum(self.EAl0 * em * em)))
+
+    def _effective(self, eps):
+        """dE/d(eps_g) / (EA dl_g): the strain each Gauss point's force and transverse stiffness see."""
+        return self.beta * eps + (1.0 - self.beta) * self._mean(eps)[:, None]
+
     def energy(self, q, t=0.0):
-        _, eps = self.strain(q)
-        return 0.5 * float(np.sum(self.EAdl * eps * eps))
+        return self._energy(self.strain(q)[1])
 
     def evaluate(self, q, ctx, F):
         a, eps = self.strain(q)
-        F -= self.quad.scatter(self.quad.W1, (self.kS * eps)[..., None] * a, self.model.n_points)
-        return 0.5 * float(np.sum(self.EAdl * eps * eps))
+        F -= self.quad.scatter(self.quad.W1, (self.kS * self._effective(eps))[..., None] * a, self.model.n_points)
+        return self._energy(eps)
 
     def hessian(self, q, ctx, psd=False):
         a, eps = self.strain(q)
-        e = np.maximum(eps, 0.0) if psd and (not self.exact or psd == "strict") else eps
-        Ha = self.kS[..., None, None] * (np.einsum("sgi,sgj->sgij", a, a) / self.a0sq[..., None, None]
+        e = self._effective(eps)
+        if psd and (not self.exact or psd == "strict"):
+            e = np.maximum(e, 0.0)
+        Ha = self.kS[..., None, None] * (self.beta * np.einsum("sgi,sgj->sgij", a, a) / self.a0sq[..., None, None]
                                          + e[..., None, None] * np.eye(3))
-        return self._assemble(_tangent_hessian_blocks(self.quad.W1, Ha))
+        blocks = _tangent_hessian_blocks(self.quad.W1, Ha)
+        if self.beta < 1.0:
+            # the mean strain's gradient per control point, c (S,4,3): its outer product couples the whole segment
+            c = np.einsum("sg,sgk,sgi->ski", self.wmean / self.a0sq, self.quad.W1, a, optimize=True)
+            blocks += self.EAl0[:, None, None, None, None] * np.einsum("ski,slj->sklij", c, c)
+        return self._assemble(blocks)
 
 
 class Damping(_SegmentEffect):

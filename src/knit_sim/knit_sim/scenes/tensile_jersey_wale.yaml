@@ -18,7 +18,8 @@ material:
   EA: 20.0                      # N
   EI: 5.0e-8                    # N m^2
 effects:
-  - stretching: {hessian: exact}  # Newton through the buckling of the compressed direction
+  - stretching: {hessian: exact, pointwise: 0.003}  # exact: Newton through the buckling of the compressed
+                                # direction; pointwise 0.003: mean-strain stretching, which does not lock
   - bending
   - damping: {relaxation_time: 1.0e-3}
   - air_drag: {rate: 5.0}
