@@ -86,5 +86,6 @@ def test_fabric_bending_replaces_the_scenes_yarn_stiffness():
     from knit_bench.fabric import at, tensile
     runs = [tensile("course", True, 0.3, 0.03, 4, 0.05, 60.0, lambda msg: None, bending=ei) for ei in (5e-8, 2e-7)]
     assert all(not r["note"] for r in runs), [r["note"] for r in runs]
+    assert [r["EI"] for r in runs] == [5e-8, 2e-7]
     soft, stiff = (at(r, 0.03) for r in runs)
     assert soft > 0 and stiff > 2.5 * soft

@@ -33,7 +33,7 @@ MAX_STRAIN = {"course": 0.55, "wale": 0.25}     # the measured tests went to 0.6
 
 def tensile(direction: str, sliding: bool, friction: float, max_strain: float, size, every: float, budget_s,
             progress, contact: float = 0.0, smoothing: float = 0.0, bending: Optional[float] = None) -> dict:
-    """One tensile run: {'strain': [...], 'fw': [...] N/mm, 'note', 'wall', 'rejections', 'rebinds'}.
+    """One tensile run: {'strain': [...], 'fw': [...] N/mm, 'note', 'wall', 'rejections', 'rebinds', 'EI'}.
     contact > 0 adds yarn-yarn contact of that stiffness (N/m); bending replaces the scene's EI (N m^2)."""
     from knit_sim.scene import EffectSpec, load_scene
     scene = load_scene("tensile_jersey_wale")
@@ -84,7 +84,7 @@ def tensile(direction: str, sliding: bool, friction: float, max_strain: float, s
         out["note"] = f"{exc} at {100 * out['strain'][-1]:.0f} % strain"
     except Exception as exc:  # noqa: BLE001 - a failed run is a result, reported
         out["note"] = f"{type(exc).__name__}: {str(exc)[:120]}"
-    out.update(wall=time.perf_counter() - t0, rejections=r.sim.rejections,
+    out.update(wall=time.perf_counter() - t0, rejections=r.sim.rejections, EI=scene.material.get("EI"),
                rebinds=common.counters(r.sim).get("rebinds", 0), length=abs(length), width=width,
                points=r.model.n_points)
     return out
@@ -175,9 +175,7 @@ def run(args, argv) -> int:
                 + "\nMeasured (10 %, 20 %): " + "; ".join(meas) + ".\n")
     c = runs[(directions[0], True)]
     contact = f"yarn-yarn contact {args.contact:g} N/m" if args.contact > 0 else "no yarn-yarn contact"
-    from knit_sim.scene import load_scene
-    ei = args.bending if args.bending is not None else load_scene("tensile_jersey_wale").material["EI"]
     rep.section(f"Sample: {c['points']} control points, {1e3 * c['length']:.1f} mm between the {directions[0]} "
-                f"clamps, {1e3 * c['width']:.1f} mm wide; friction {args.friction}; {contact}; EI {ei:g} N m^2.\n")
+                f"clamps, {1e3 * c['width']:.1f} mm wide; friction {args.friction}; {contact}; EI {c['EI']} N m^2.\n")
     rep.finish()
     return 0

@@ -64,6 +64,7 @@ class Stretching(_SegmentEffect):
         self.a0sq = np.einsum("sgd,sgd->sg", a0, a0)               # same arithmetic as strain(): eps(rest) = 0
         self.kS = self.EAdl / self.a0sq                            # (S,G) N m / (m/param)^2
         self.wmean = qd.dl / qd.dl.sum(axis=1, keepdims=True)      # (S,G) weights of the segment mean
+        self.wmean_a0sq = self.wmean / self.a0sq                   # (S,G) d(eps_mean)/d(a) = sum wmean_a0sq W1 a
         self.EAl0 = (1.0 - self.beta) * scale * model.EA * qd.dl.sum(axis=1)   # (S,) N m
 
     def strain(self, q):
@@ -74,11 +75,16 @@ class Stretching(_SegmentEffect):
         return np.einsum("sg,sg->s", self.wmean, eps)
 
     def _energy(self, eps):
+        pointwise = 0.5 * float(np.sum(self.EAdl * eps * eps))
+        if self.beta == 1.0:
+            return pointwise
         em = self._mean(eps)
-        return 0.5 * (self.beta * float(np.sum(self.EAdl * eps * eps)) + float(np.sum(self.EAl0 * em * em)))
+        return self.beta * pointwise + 0.5 * float(np.sum(self.EAl0 * em * em))
 
     def _effective(self, eps):
         """dE/d(eps_g) / (EA dl_g): the strain each Gauss point's force and transverse stiffness see."""
+        if self.beta == 1.0:
+            return eps
         return self.beta * eps + (1.0 - self.beta) * self._mean(eps)[:, None]
 
     def energy(self, q, t=0.0):
@@ -94,12 +100,12 @@ class Stretching(_SegmentEffect):
         e = self._effective(eps)
         if psd and (not self.exact or psd == "strict"):
             e = np.maximum(e, 0.0)
-        Ha = self.kS[..., None, None] * (self.beta * np.einsum("sgi,sgj->sgij", a, a) / self.a0sq[..., None, None]
-                                         + e[..., None, None] * np.eye(3))
+        aa = np.einsum("sgi,sgj->sgij", a, a) / self.a0sq[..., None, None]
+        Ha = self.kS[..., None, None] * ((aa if self.beta == 1.0 else self.beta * aa) + e[..., None, None] * np.eye(3))
         blocks = _tangent_hessian_blocks(self.quad.W1, Ha)
         if self.beta < 1.0:
             # the mean strain's gradient per control point, c (S,4,3): its outer product couples the whole segment
-            c = np.einsum("sg,sgk,sgi->ski", self.wmean / self.a0sq, self.quad.W1, a, optimize=True)
+            c = np.einsum("sg,sgk,sgi->ski", self.wmean_a0sq, self.quad.W1, a, optimize=True)
             blocks += self.EAl0[:, None, None, None, None] * np.einsum("ski,slj->sklij", c, c)
         return self._assemble(blocks)
 
