@@ -48,3 +48,30 @@ def test_topology_to_rest_state_live(child_env):
         probe.close()
         for p in (rest, pattern):
             stop_node(p)
+
+
+def test_a_marker_listener_that_joins_late_gets_the_newest_rest_states_markers_at_once(child_env):
+    pattern = start_node("knit_topology.pattern_node", "-p", "tying:=jersey", env=child_env())
+    rest = start_node("knit_geometry.rest_state_node", "-p", "yarn_mode:=per_row", env=child_env())
+    probe = Probe()
+    late = None
+    try:
+        probe.subscribe(RestState, REST_STATE, LATCHED)
+        probe.wait_for(lambda: probe.messages(REST_STATE), 60, "first rest state")
+        pub = probe.node.create_publisher(String, PATTERN_TEXT, 10)
+        probe.wait_for(lambda: pub.get_subscription_count() > 0, 10, "pattern node subscribing text")
+        pub.publish(String(data="ggggg\nggggg\nggggg\n"))  # 3 rows, one yarn each: 3 line strips
+        probe.wait_for(lambda: [m for m in probe.messages(REST_STATE) if m.topology_generation == 2], 30,
+                       "rest state of the edit")
+        # nobody listened to the markers so far; the first listener gets the newest rest state's at once
+        late = Probe("late_marker_listener")
+        late.subscribe(MarkerArray, MARKERS, LATCHED)
+        got = late.wait_for(lambda: late.messages(MARKERS), 30, "markers for a late listener")
+        assert len(got) == 1 and len(got[-1].markers) == 4      # DELETEALL + one line strip per row
+        assert all(len(m.points) > 0 for m in got[-1].markers[1:])
+    finally:
+        if late is not None:
+            late.close()
+        probe.close()
+        for p in (rest, pattern):
+            stop_node(p)

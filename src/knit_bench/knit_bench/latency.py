@@ -4,8 +4,8 @@ as a distribution over repeated edits. `--spacing` waits that long after each ed
 saving the next: 0 saves it at once, so it lands on the previous model's first factorization; a few seconds
 gives the case of a designer editing a fabric that is already streaming.
 
-Baseline in the same run: the same work in process, per edit -- parse, rest state, model build, first step --
-so the graph's figures are also given as ratios to the libraries' own time.
+Baseline in the same run: the same work in process, per edit -- parse, rest state, model build, first yarn state
+message, first step -- so the graph's figures are also given as ratios to the libraries' own time.
 """
 from __future__ import annotations
 
@@ -25,10 +25,15 @@ from .common import fmt
 STAGES = ("topology", "rest_state", "yarn_state")
 
 
+IN_PROCESS = ("topology", "rest state", "model build", "first yarn state", "first step")
+
+
 def in_process(scene, text):
-    """(topology s, rest state s, model build s, first step s) of one edit in this process."""
+    """Seconds per stage of IN_PROCESS for one edit in this process. The sim node publishes the new model's
+    first yarn state (its t = 0 state) before it steps; the first step holds the first factorization."""
     import knit_geometry as kg
     import knit_topology as kt
+    from knit_sim import messages
     from knit_sim.runner import SimRunner
     t0 = time.perf_counter()
     topo = kt.parse(text)
@@ -38,9 +43,11 @@ def in_process(scene, text):
     r = SimRunner(scene)
     r.load_rest(fields)
     t3 = time.perf_counter()
-    r.advance(r.sim.dt)
+    messages.outputs(r)
     t4 = time.perf_counter()
-    return t1 - t0, t2 - t1, t3 - t2, t4 - t3
+    r.advance(r.sim.dt)
+    t5 = time.perf_counter()
+    return t1 - t0, t2 - t1, t3 - t2, t4 - t3, t5 - t4
 
 
 def graph(scene_path, pattern, texts, timeout, progress, spacings=(0.0,)):
@@ -128,8 +135,7 @@ def run(args, argv) -> int:
     rep.progress(f"in-process baseline, {edits} edits of a {size}x{size} jersey")
     inproc = np.array([in_process(scene, texts[k]) for k in range(1, edits + 1)])
     rep.progress("in process (median): " + ", ".join(
-        f"{n} {1e3 * v:.0f} ms" for n, v in zip(("topology", "rest state", "model build", "first step"),
-                                               np.median(inproc, axis=0))))
+        f"{n} {1e3 * v:.0f} ms" for n, v in zip(IN_PROCESS, np.median(inproc, axis=0))))
     rep.progress(f"graph: knit up {scene_path} --only pattern,rest_state,sim")
     spacings = [float(x) for x in (args.spacing or ("0,1" if args.quick else "0,5")).split(",")]
     by_spacing = graph(scene_path, pattern, texts, args.timeout, rep.progress, spacings)
@@ -151,9 +157,9 @@ def run(args, argv) -> int:
         ax.grid(True, axis="y", alpha=0.3)
         ax.tick_params(labelsize=7)
     ax = axes[0][-1]
-    names = ("topology", "rest state", "model build", "first step")
-    ax.boxplot([1e3 * inproc[:, i] for i in range(4)])
-    ax.set_xticks(range(1, 5), names, fontsize=7)
+    names = IN_PROCESS
+    ax.boxplot([1e3 * inproc[:, i] for i in range(len(names))])
+    ax.set_xticks(range(1, len(names) + 1), [n.replace(" yarn", "\nyarn") for n in names], fontsize=7)
     ax.set_ylabel("ms", fontsize=8)
     ax.set_title("the same work in process (baseline)", fontsize=9)
     ax.grid(True, axis="y", alpha=0.3)
@@ -170,7 +176,8 @@ def run(args, argv) -> int:
             for spacing, stages in by_spacing.items() for s in STAGES]
     rows += [row(f"in process: {n}", inproc[:, i]) for i, n in enumerate(names)]
     rep.section(f"## {edits} edits of a {size}x{size} jersey (hanging_swatch settings)\n\n"
-                f"Baseline: in-process parse + rest state + model build + first step, median "
+                f"Baseline: in-process parse + rest state + model build + first yarn state message + first step "
+                f"(the sim node publishes the new model's t = 0 state before it steps), median "
                 f"{baseline * 1e3:.0f} ms.\n\n" + rep.table(
                     ["stage", "median (ms)", "p10 (ms)", "p90 (ms)", "max (ms)", "× baseline"], rows))
     rep.finish()

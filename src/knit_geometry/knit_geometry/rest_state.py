@@ -9,7 +9,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from knit_spline import catmull_rom, params
+from knit_spline import catmull_rom, params, same_rows
 
 from . import budget
 from .params import GeometryError, GeometryParams
@@ -188,8 +188,10 @@ def _eval_global(basis, q, off, seg, u):
 
 def _d2(A, B):
     """Pairwise squared distances (k, m, n) between A (k, m, 3) and B (k, n, 3)."""
-    return (np.einsum("kmd,kmd->km", A, A)[:, :, None] + np.einsum("knd,knd->kn", B, B)[:, None, :]
-            - 2.0 * np.einsum("kmd,knd->kmn", A, B))
+    ab = A[:, :, None, 0] * B[:, None, :, 0]      # the dot product coordinate by coordinate: ~5x faster than
+    ab += A[:, :, None, 1] * B[:, None, :, 1]     # einsum's generic loop, and the same sum in the same order
+    ab += A[:, :, None, 2] * B[:, None, :, 2]
+    return np.einsum("kmd,kmd->km", A, A)[:, :, None] + np.einsum("knd,knd->kn", B, B)[:, None, :] - 2.0 * ab
 
 
 def _closest(basis, q, off_a, sa, off_b, sb, per=8, refinements=2):
@@ -223,16 +225,34 @@ def _closest(basis, q, off_a, sa, off_b, sb, per=8, refinements=2):
     return best[0], best[1], best[2], best[3], np.linalg.norm(A - B, axis=1)
 
 
-CLOSEST_CHUNK = 2048   # pull-throughs searched at once: bounds the grid search's memory (~30 MB a chunk)
+CLOSEST_CHUNK = 256   # pull-throughs searched at once: ~4 MB of temporaries, reused rather than page-faulted anew
+                      # (a 20x20 jersey built faster in chunks of 256 than of 2048 on our machine)
+
+
+SAME_SHAPE = 1e-12   # m: pull-throughs whose control points agree to this, up to a translation, share a search
 
 
 def _closest_chunked(basis, q, off_a, sa, off_b, sb):
+    """_closest for every row, searched once per distinct shape: rows whose control points are the same up to
+    a translation (the plain stitches of a regular fabric) take the result of the first of them. Any two rows
+    that share a search differ by far less than the search's resolution (1/512 of a segment)."""
     k = len(off_a)
-    if k <= CLOSEST_CHUNK:
+    if k == 0:
         return _closest(basis, q, off_a, sa, off_b, sb)
-    parts = [_closest(basis, q, off_a[i:i + CLOSEST_CHUNK], sa[i:i + CLOSEST_CHUNK], off_b[i:i + CLOSEST_CHUNK],
-                      sb[i:i + CLOSEST_CHUNK]) for i in range(0, k, CLOSEST_CHUNK)]
-    return tuple(np.concatenate([p[j] for p in parts]) for j in range(5))
+    pts = np.concatenate([(off_a[:, None] + sa)[:, :, None] + np.arange(4),
+                          (off_b[:, None] + sb)[:, :, None] + np.arange(4)], axis=1).reshape(k, -1)
+    first, inverse = same_rows((q[pts] - q[pts[:, :1]]).reshape(k, -1), SAME_SHAPE)
+    parts = [_closest(basis, q, off_a[first[i:i + CLOSEST_CHUNK]], sa[first[i:i + CLOSEST_CHUNK]],
+                      off_b[first[i:i + CLOSEST_CHUNK]], sb[first[i:i + CLOSEST_CHUNK]])
+             for i in range(0, len(first), CLOSEST_CHUNK)]
+    seg_a, u_a, seg_b, u_b = (np.concatenate([p[j] for p in parts]) for j in range(4))
+    ja = np.argmax(sa[first] == seg_a[:, None], axis=1)[inverse]    # which of its segments each row's search chose
+    jb = np.argmax(sb[first] == seg_b[:, None], axis=1)[inverse]
+    r = np.arange(k)
+    seg_a, seg_b, u_a, u_b = sa[r, ja], sb[r, jb], u_a[inverse], u_b[inverse]
+    A = _eval_global(basis, q, off_a, seg_a[:, None], u_a[:, None])[:, 0]
+    B = _eval_global(basis, q, off_b, seg_b[:, None], u_b[:, None])[:, 0]
+    return seg_a, u_a, seg_b, u_b, np.linalg.norm(A - B, axis=1)
 
 
 FRAME_KNOTS = (1, 9, 3, 5, 7)   # frame F0 = (knot 1 + knot 9)/2, F1 = knot 3, F2 = knot 5, F3 = knot 7
@@ -271,13 +291,19 @@ def _bindings(topo, p: GeometryParams, yarns, offsets, stitch_yarn, knot1_index,
     bc, bp = knot1_index[ch_a] - 1, knot1_index[pa_a] - 1      # first segment of child / parent stitch
     # contact searches: (kind 0 = leg over head, kind 1 = foot behind leg) x (first half, second half)
     searches = ((0, [1, 2, 3], [3, 4]), (0, [4, 5, 6], [3, 4]), (1, [0, 1], [1, 2, 5, 6]), (1, [6, 7], [1, 2, 5, 6]))
-    C = []
-    for kind, cs, ps in searches:
+    found = {}
+    for pair in ((0, 1), (2, 3)):   # searches of the same widths run as one batch (half the numpy calls)
+        (_, cs0, ps), (_, cs1, _) = searches[pair[0]], searches[pair[1]]
         if npair:
-            sa, ua, sb, ub, _ = _closest_chunked(basis, q, offs[yc_a], bc[:, None] + np.array(cs),
-                                                 offs[yp_a], bp[:, None] + np.array(ps))
+            res = _closest_chunked(basis, q, np.tile(offs[yc_a], 2),
+                                   np.concatenate([bc[:, None] + np.array(cs0), bc[:, None] + np.array(cs1)]),
+                                   np.tile(offs[yp_a], 2), np.tile(bp[:, None] + np.array(ps), (2, 1)))
+            found[pair[0]], found[pair[1]] = ([r[:npair] for r in res[:4]], [r[npair:] for r in res[:4]])
         else:
-            sa = sb = np.zeros(0, np.int64); ua = ub = np.zeros(0)
+            found[pair[0]] = found[pair[1]] = [np.zeros(0, np.int64), np.zeros(0), np.zeros(0, np.int64), np.zeros(0)]
+    C = []
+    for s, (kind, cs, ps) in enumerate(searches):
+        sa, ua, sb, ub = found[s]
         ia = offs[yc_a][:, None] + sa[:, None] + np.arange(4)
         ib = offs[yp_a][:, None] + sb[:, None] + np.arange(4)
         C.append((kind, sa, ua, sb, ub, ia, basis.weights(ua).reshape(-1, 4), ib, basis.weights(ub).reshape(-1, 4)))

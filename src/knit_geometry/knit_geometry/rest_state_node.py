@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 from geometry_msgs.msg import Point
+from rclpy.event_handler import PublisherEventCallbacks
 from rclpy.node import Node
 from visualization_msgs.msg import Marker, MarkerArray
 
@@ -29,8 +30,12 @@ class RestStateNode(Node):
         budget.declare(self)   # work budgets, checked on the topology's counts first (README "Limits")
         self.status = StatusReporter(self)
         self.pub = self.create_publisher(RestStateMsg, REST_STATE, leased(LATCHED))
-        self.markers = self.create_publisher(MarkerArray, MARKERS, leased(LATCHED))
+        # The markers (RViz/Foxglove) cost ~35 ms of Python per rest state: built only while someone listens,
+        # and for the newest rest state as soon as a listener appears.
+        self.markers = self.create_publisher(MarkerArray, MARKERS, leased(LATCHED),
+                                             event_callbacks=PublisherEventCallbacks(matched=self._on_marker_match))
         self.generation = 0
+        self._last = None          # the newest published rest state message
         # The pattern node may run on another host (the machine side): say so when it goes silent.
         self.watch = PublisherWatch(self, self.status, TopologyMsg, TOPOLOGY, lambda: self.generation)
         self.worker = LatestWorker("rest-state-build")
@@ -45,8 +50,7 @@ class RestStateNode(Node):
         fields = arrays(msg)
         budget.check(budget.estimate_fields(fields, geometry), limits)   # before any Loop is rebuilt
         topo = convert.from_fields(fields)
-        out = fill(RestStateMsg(), to_fields(build_rest_state(topo, geometry, limits=limits)))
-        return out, yarn_markers(out, None)
+        return fill(RestStateMsg(), to_fields(build_rest_state(topo, geometry, limits=limits)))
 
     def _done(self, msg: TopologyMsg, result, exc):
         if exc is not None:  # any failure keeps the last good rest state
@@ -54,19 +58,24 @@ class RestStateNode(Node):
                               f"topology {msg.generation} from {msg.source}: {exc}",
                               source=msg.source, generation=self.generation)
             return
-        out, markers = result
+        out = result
         self.generation += 1
         out.generation = self.generation
         out.topology_generation = msg.generation
         out.header.stamp = stamp = self.get_clock().now().to_msg()
-        for m in markers.markers:
-            m.header.stamp = stamp
         self.pub.publish(out)
-        self.markers.publish(markers)
+        self._last = out
         n_pts = len(out.yarns.points) // 3
         self.status.ok(f"rest state {self.generation}: {len(out.yarns.point_offsets) - 1} yarns, {n_pts} control "
                        f"points, {len(out.bindings.row_offsets) - 1 if len(out.bindings.row_offsets) else 0} "
                        f"binding constraints (topology {msg.generation})", generation=self.generation)
+        if self.markers.get_subscription_count():      # last: the sim and the status need not wait for RViz
+            self.markers.publish(yarn_markers(out, stamp))
+
+    def _on_marker_match(self, info):
+        last = self._last
+        if info.current_count_change > 0 and last is not None:
+            self.markers.publish(yarn_markers(last, last.header.stamp))
 
     def close(self):
         self.worker.close()

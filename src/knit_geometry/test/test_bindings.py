@@ -89,3 +89,20 @@ def test_contacts_are_on_the_right_yarns_and_stitches():
     np.testing.assert_allclose(w0, basis.weights(np.array([b.contact_u_a[0]]))[0])
     assert list(b.point_index[:4]) == list(r.point_offsets[b.contact_yarn_a[0]] + b.contact_segment_a[0]
                                            + np.arange(4))
+
+
+@pytest.mark.parametrize("name", tyings.names())
+def test_pull_throughs_of_one_shape_share_a_contact_search_with_the_result_of_searching_each(name, monkeypatch):
+    from knit_geometry import rest_state, to_fields
+    t = tyings.load(name)
+    shared = to_fields(build_rest_state(t, GeometryParams()))
+    calls = []
+    real = rest_state._closest
+    monkeypatch.setattr(rest_state, "_closest", lambda *a: calls.append(len(a[2])) or real(*a))
+    monkeypatch.setattr(rest_state, "same_rows", lambda v, tol: (np.arange(len(v)), np.arange(len(v))))
+    each = to_fields(build_rest_state(t, GeometryParams()))
+    b0, b1 = shared["bindings"], each["bindings"]
+    for key in ("contact_segment_a", "contact_u_a", "contact_segment_b", "contact_u_b", "point_index", "weight",
+                "spring_point_index", "spring_weight", "spring_rest_length"):
+        assert np.array_equal(np.asarray(b0[key]), np.asarray(b1[key])), key
+    assert sum(calls) == 4 * len(t.pull_through_pairs())      # the patched run did search every pull-through

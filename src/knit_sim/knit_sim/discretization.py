@@ -14,7 +14,7 @@ import scipy.sparse as sp
 
 from knit_spline import SplineBasis, catmull_rom, uniform_bspline
 
-from .assembly import SparseAssembler, block_pattern, scatter_points
+from .assembly import BlockAssembler, scatter_points
 from .errors import ModelError
 from .material import Yarn
 
@@ -159,9 +159,7 @@ class Discretization:
         """The sparse pattern of 4-point segment Hessian blocks (3N x 3N), analysed once and shared by every
         segment energy (stretching, bending, damping)."""
         if getattr(self, "_seg_asm", None) is None:
-            r, c = block_pattern(self.seg_idx)
-            n3 = 3 * self.n_points
-            self._seg_asm = SparseAssembler(r, c, (n3, n3))
+            self._seg_asm = BlockAssembler.dense_blocks(self.seg_idx, self.n_points)
         return self._seg_asm
 
 

@@ -10,6 +10,8 @@ import time
 
 import numpy as np
 
+from knit_spline import same_rows
+
 from .effects.constraints import admissible, reaction_forces
 from .errors import SimulationError
 from .integrators import Simulator, project
@@ -21,9 +23,7 @@ from .scene import Scene
 
 def _corresponding_points(new: np.ndarray, old: np.ndarray, tol: float = 1e-9):
     """Indices (new, old) of control points with the same rest position (to tol m), vectorized."""
-    keys = np.round(np.vstack([old, new]) / tol).astype(np.int64)
-    _, inv = np.unique(keys, axis=0, return_inverse=True)
-    inv = inv.ravel()
+    _, inv = same_rows(np.vstack([old, new]), tol)
     owner = np.full(inv.max() + 1, -1, np.int64)
     owner[inv[:len(old)][::-1]] = np.arange(len(old))[::-1]  # first old point of each position
     match = owner[inv[len(old):]]

@@ -230,3 +230,25 @@ def test_projection_fallback_rescues_an_indefinite_exact_hessian_and_only_where_
     assert "strict" in asked_exact
     assert not failed.ok and failed.reason == "Newton direction is not a descent direction"
     assert "strict" not in asked_projected
+
+
+def test_block_assembler_sums_duplicate_blocks_like_scipy_and_keeps_sorted_csr():
+    import scipy.sparse as sp
+    from knit_sim.assembly import BlockAssembler
+    rng = np.random.default_rng(11)
+    for N, E, k in ((1, 3, 2), (7, 40, 4), (30, 200, 3), (5, 0, 4)):
+        idx = rng.integers(0, N, (E, k))
+        vals = rng.normal(size=(E, k, k, 3, 3))
+        A = BlockAssembler.dense_blocks(idx, N).assemble(vals)
+        rows = (3 * idx[:, :, None, None, None] + np.arange(3)[:, None]).repeat(k, 2).repeat(3, 4)
+        cols = np.broadcast_to(3 * idx[:, None, :, None, None] + np.arange(3), vals.shape)
+        ref = sp.coo_matrix((vals.ravel(), (np.broadcast_to(rows, vals.shape).ravel(), cols.ravel())),
+                            shape=(3 * N, 3 * N)).toarray()
+        assert np.allclose(A.toarray(), ref, rtol=0, atol=1e-12)
+        assert A.has_sorted_indices and A.shape == (3 * N, 3 * N)
+        pi, pj, v = rng.integers(0, N, 60), rng.integers(0, N, 60), rng.normal(size=(60, 3, 3))
+        B = BlockAssembler(pi, pj, N).assemble(v)
+        ref = np.zeros((3 * N, 3 * N))
+        for a, b, blk in zip(pi, pj, v):
+            ref[3 * a:3 * a + 3, 3 * b:3 * b + 3] += blk
+        assert np.allclose(B.toarray(), ref, rtol=0, atol=1e-12)

@@ -116,3 +116,21 @@ def test_segment_weights_give_each_segment_its_own_basis():
     assert W.shape == (4, 3, 4)
     np.testing.assert_array_equal(W[0], uniform_bspline().weights(u, 1))
     np.testing.assert_array_equal(W[2], catmull_rom(0.5).weights(u, 1))
+
+
+def test_same_rows_groups_rows_equal_to_the_tolerance_and_survives_a_hash_collision(monkeypatch):
+    from knit_spline import grouping, same_rows
+    base = np.random.default_rng(3).normal(size=(5, 6))
+    rows = np.concatenate([base, base + 1e-15, base[::-1]])         # each row three times, two of them shifted
+    first, inverse = same_rows(rows, 1e-12)
+    assert len(first) == 5
+    assert np.array_equal(rows[first[inverse]].round(9), rows.round(9))
+    assert len(set(inverse[:5])) == 5 and np.array_equal(inverse[:5], inverse[5:10])
+    assert np.array_equal(inverse[10:], inverse[:5][::-1])
+    assert len(same_rows(rows + np.arange(15)[:, None] * 1e-9, 1e-12)[0]) == 15   # 1 nm apart: all distinct
+    # every row hashing alike must not merge distinct rows: the check falls back to sorting whole rows
+    monkeypatch.setattr(grouping.np, "random", type("R", (), {"default_rng": staticmethod(
+        lambda seed: type("G", (), {"integers": staticmethod(lambda lo, hi, n: np.zeros(n, np.int64))})())}))
+    first2, inverse2 = same_rows(rows, 1e-12)
+    assert len(first2) == 5 and np.array_equal(rows[first2[inverse2]].round(9), rows.round(9))
+    assert same_rows(np.zeros((0, 4)), 1.0)[0].size == 0

@@ -17,10 +17,9 @@ class _SegmentEffect(Effect):
     def __init__(self, model):
         self.model = model
         self.disc = model.disc
-        self._asm = self.disc.segment_assembler()
 
-    def _assemble(self, blocks):  # blocks (S, 4, 4, 3, 3)
-        return self._asm.assemble(blocks)
+    def _assemble(self, blocks):  # blocks (S, 4, 4, 3, 3); the pattern is analysed at the first Hessian
+        return self.disc.segment_assembler().assemble(blocks)
 
 
 def _tangent_hessian_blocks(W1, Ha):
@@ -343,7 +342,7 @@ class Bending(_SegmentEffect):
                   + np.einsum("sgk,sgl,sgij->sklij", W1, W2, Hab, optimize=True)
                   + np.einsum("sgk,sgl,sgji->sklij", W2, W1, Hab, optimize=True)
                   + np.einsum("sgk,sgl,sgij->sklij", W2, W2, Hbb, optimize=True))
-        return self._asm.assemble(blocks)
+        return self.disc.segment_assembler().assemble(blocks)
 
     def _aux(self, ctx):
         aux = getattr(ctx, "aux", None)

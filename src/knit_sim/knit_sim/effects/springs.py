@@ -1,9 +1,11 @@
 """Orientation springs: the rest state's springs between stitch frames (Bindings.msg spring rows)."""
 from __future__ import annotations
 
+from functools import cached_property
+
 import numpy as np
 
-from ..assembly import SparseAssembler, block_pattern, scatter_points
+from ..assembly import BlockAssembler, scatter_points
 from ..errors import MaterialError, ModelError
 from .base import Effect, check_array, rows_from_offsets, nonneg
 
@@ -30,18 +32,21 @@ class OrientationSprings(Effect):
         self.off, self.idx, self.w, self.row = off, idx, w, row
         self.L0, self.k = L0, k * nonneg(self.name, "stiffness_scale", stiffness_scale)
         self.N = model.n_points
-        # Hessian pattern: all (m, n) entry pairs within a spring (vectorized pair enumeration)
+
+    @cached_property
+    def _pattern(self):
+        """All (m, n) entry pairs within a spring and their block assembler: built at the first Hessian, so a
+        new model's first state is published without waiting for it."""
+        off, idx = self.off, self.idx
+        n = off.size - 1
         sizes = np.diff(off)
         pair_spring = np.repeat(np.arange(n), sizes * sizes)
         start = np.repeat(off[:-1], sizes * sizes)
         local = np.arange(pair_spring.size) - np.repeat(np.concatenate([[0], np.cumsum(sizes * sizes)[:-1]]),
                                                          sizes * sizes)
         sz = np.repeat(sizes, sizes * sizes)
-        self.pm, self.pn = start + local // sz, start + local % sz
-        self.pair_spring = pair_spring
-        r, c = block_pattern(np.stack([idx[self.pm], idx[self.pn]], 1))
-        n3 = 3 * self.N
-        self._asm = SparseAssembler(r[:, 0, 1], c[:, 0, 1], (n3, n3))
+        pm, pn = start + local // sz, start + local % sz
+        return pm, pn, pair_spring, BlockAssembler(idx[pm], idx[pn], self.N)
 
     def vectors(self, q):
         return np.add.reduceat(self.w[:, None] * q[self.idx], self.off[:-1], axis=0)
@@ -66,5 +71,6 @@ class OrientationSprings(Effect):
             s = np.maximum(s, 0.0)
         P = np.einsum("ki,kj->kij", dh, dh)
         H3 = self.k[:, None, None] * (P + s[:, None, None] * (np.eye(3) - P))
-        vals = (self.w[self.pm] * self.w[self.pn])[:, None, None] * H3[self.pair_spring]
-        return self._asm.assemble(vals)
+        pm, pn, pair_spring, asm = self._pattern
+        vals = (self.w[pm] * self.w[pn])[:, None, None] * H3[pair_spring]
+        return asm.assemble(vals)
