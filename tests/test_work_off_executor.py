@@ -121,3 +121,61 @@ def test_rest_state_node_builds_off_the_executor_and_the_newest_topology_wins(ro
         gate.set()
         probe.close()
         node.close()
+
+
+def test_sim_node_takes_a_new_rest_state_while_a_step_is_held_and_streams_it(ros, gate, monkeypatch, tmp_path):
+    """The sim node steps on its own thread: a rest state that arrives during a long step (a first
+    factorization: 0.5 s on a 20x20 jersey, minutes on a fabric too big for the machine) is built and published
+    at once; the held step is superseded and the new fabric streams after it."""
+    import knit_geometry as kg
+    from knit_interfaces.msg import YarnState
+    from knit_ros.qos import STREAM, YARN_STATE
+    from knit_sim import sim_node
+    from knit_sim.integrators import Simulator
+
+    scene = tmp_path / "tiny.yaml"
+    scene.write_text("pattern: {tying: jersey}\nmaterial: {EA: 20.0, EI: 5.0e-8}\neffects:\n"
+                     "  - gravity: {g: [0.0, -9.81, 0.0]}\n  - stretching\n  - bindings\n"
+                     "  - pins: {select: top_row}\nintegrator: {name: implicit_euler, dt: 0.01}\n"
+                     "run: {duration: 0, output_rate: 20, real_time_factor: 1}\n")
+    armed, held = threading.Event(), threading.Event()
+    real_advance = Simulator.advance
+
+    def advance(self, duration, budget=None):
+        if armed.is_set() and not held.is_set():
+            held.set()
+            assert gate.wait(60)
+        return real_advance(self, duration, budget)
+    monkeypatch.setattr(Simulator, "advance", advance)
+    node = InProcessNode(sim_node.SimNode, scene=str(scene))
+    probe = Probe()
+    try:
+        probe.subscribe(YarnState, YARN_STATE, STREAM)
+        pub = probe.node.create_publisher(RestState, REST_STATE, LATCHED)
+        probe.wait_for(lambda: pub.get_subscription_count() > 0, 10, "sim node subscribing rest state")
+
+        def rest_msg(text, gen):
+            msg = fill(RestState(), kg.to_fields(kg.build_rest_state(kt.parse(text))))
+            msg.generation = gen
+            return msg
+        pub.publish(rest_msg("gggg\ngggg\n", 1))
+        probe.wait_for(lambda: [m for m in probe.messages(YARN_STATE) if m.rest_generation == 1 and m.sim_time > 0],
+                       30, "the first fabric streaming")
+        armed.set()
+        probe.wait_for(held.is_set, 10, "a step held on the gate")
+        pub.publish(rest_msg("ggggg\nggggg\nggggg\n", 2))
+        first = probe.wait_for(lambda: [m for m in probe.messages(YARN_STATE) if m.rest_generation == 2], 30,
+                               "the new fabric's first state while the step is held")[0]
+        assert not gate.is_set() and first.sim_time == pytest.approx(
+            max(m.sim_time for m in probe.messages(YARN_STATE) if m.rest_generation == 1), abs=0.05)
+        assert _params_reply(probe, "sim").values            # services answer meanwhile too
+        gate.set()
+        probe.wait_for(lambda: [m for m in probe.messages(YARN_STATE)
+                                if m.rest_generation == 2 and m.sim_time > first.sim_time + 0.1], 30,
+                       "the new fabric streaming after the held step")
+        gens = [m.rest_generation for m in probe.messages(YARN_STATE)]
+        assert gens == sorted(gens)                          # nothing of the superseded model after the new one
+    finally:
+        gate.set()
+        probe.close()
+        node.close()

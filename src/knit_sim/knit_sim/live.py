@@ -2,6 +2,7 @@
 outcome is a Verdict."""
 from __future__ import annotations
 
+import threading
 import time
 from dataclasses import dataclass
 
@@ -22,11 +23,18 @@ class Verdict:
 
 class LiveSim:
     """A SimRunner under live control: a scene swap rebuilds on the last good rest state (a bad scene is refused
-    and the current one stays), each output period does bounded, paced work, and every outcome is a Verdict."""
+    and the current one stays), each output period does bounded, paced work, and every outcome is a Verdict.
+
+    Thread use (the sim node): tick() and step() may run on a stepping thread while load_rest(), set_scene(),
+    reset(), pause() and messages.outputs(runner) run on another. A new rest state or scene does not wait for a
+    step in progress (a first factorization takes 0.5 s on a 20x20 jersey, minutes on a fabric too big for this
+    machine): it supersedes it, and that step's result is dropped."""
 
     def __init__(self, real_time_factor: float = -1.0):
         self.rtf_override = float(real_time_factor)   # >= 0 replaces each scene's real_time_factor
-        self.runner = SimRunner(load_scene(None))     # the embedded default until set_scene takes a good one
+        self.lock = threading.RLock()                 # every runner's lock: swaps and reads of model and state
+        self._stepping = threading.Lock()             # one stepper at a time (tick or the step service)
+        self.runner = SimRunner(load_scene(None), self.lock)  # the embedded default until set_scene takes one
         if self.rtf_override >= 0:
             self.runner.real_time_factor = self.rtf_override
         self.fields: dict | None = None               # message fields of the last good rest state
@@ -50,7 +58,7 @@ class LiveSim:
         """Load a scene (file, built-in name, "" = default) and rebuild on the current rest state; None when
         done, else the refusal (the current scene and state stay)."""
         try:
-            runner = SimRunner(load_scene(ref or None))
+            runner = SimRunner(load_scene(ref or None), self.lock)
             if self.fields is not None:
                 runner.load_rest(self.fields)
         except (SceneError, KnitSimError, ValueError) as exc:
@@ -91,7 +99,11 @@ class LiveSim:
         """About one output period of stepping (paced by the real-time factor, or as fast as possible), bounded
         by one period of wall time; None when there was nothing to do (no model, paused, failed or done), else
         the verdicts (possibly none) after which the new state is published."""
-        r, period = self.runner, self.period
+        with self._stepping:
+            return self._tick(self.runner, now)
+
+    def _tick(self, r: SimRunner, now):
+        period = 1.0 / r.scene.output_rate
         if not r.ready or r.paused or r.failed or r.done:
             return None
         out = []
@@ -103,6 +115,8 @@ class LiveSim:
         except KnitSimError as exc:
             out.append(Verdict("error", "integrator_failed", f"{exc}; last good state kept, paused until reset or "
                                f"a new rest state", generation=self.generation))
+        if r is not self.runner:          # a new scene took over while this one stepped: nothing of it to say
+            return []
         now = time.monotonic() if now is None else now
         if r.sim.rejections > self._warned_at and now - self._warned > 1.0:   # within a second, not every tick
             self._warned, self._warned_at = now, r.sim.rejections
@@ -122,12 +136,13 @@ class LiveSim:
         return True, "paused" if paused else "running"
 
     def step(self, n: int) -> tuple[bool, str]:
-        if not self.runner.ready:
-            return False, "no model yet"
-        try:
-            self.runner.step_n(n)
-        except KnitSimError as exc:
-            return False, str(exc)
+        with self._stepping:
+            if not self.runner.ready:
+                return False, "no model yet"
+            try:
+                self.runner.step_n(n)
+            except KnitSimError as exc:
+                return False, str(exc)
         return True, f"{n} step(s)"
 
     def set_pacing(self, real_time_factor: float) -> tuple[bool, str]:

@@ -10,7 +10,13 @@ from knit_ros.msgconv import fill
 
 
 def outputs(runner) -> tuple[YarnState, Clock, SimDiagnostics]:
-    """Raises ValueError (before anything is built) if the state holds a non-finite value."""
+    """Raises ValueError (before anything is built) if the state holds a non-finite value. One consistent
+    snapshot: the runner's lock is held, so a model swapped in by another thread is either all in or not yet."""
+    with runner.lock:
+        return _outputs(runner)
+
+
+def _outputs(runner):
     s = runner.sim.state
     state = fill(YarnState(), {"sim_time": s.t, "rest_generation": runner.rest.generation,
                                "yarns": runner.yarn_fields()})

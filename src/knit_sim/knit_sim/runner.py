@@ -6,6 +6,7 @@ physical is in Model/Simulator; this module carries state across rebuilds and co
 """
 from __future__ import annotations
 
+import threading
 import time
 
 import numpy as np
@@ -32,10 +33,16 @@ def _corresponding_points(new: np.ndarray, old: np.ndarray, tol: float = 1e-9):
 
 
 class SimRunner:
-    """Holds the current model and simulator; never replaces a good state with a failed one."""
+    """Holds the current model and simulator; never replaces a good state with a failed one.
 
-    def __init__(self, scene: Scene):
+    Live use steps on one thread while another loads rest states, resets and reads outputs: `lock` (re-entrant,
+    may be shared with the owner) guards every swap of the model and simulator and every read of them, but not the
+    stepping itself. A new model or a reset supersedes a simulator that is still stepping: it is not waited for,
+    and what it does afterwards (its state, its failure, its timing) is dropped."""
+
+    def __init__(self, scene: Scene, lock=None):
         self.scene = scene
+        self.lock = lock if lock is not None else threading.RLock()
         self.real_time_factor = scene.real_time_factor
         self.model: Model | None = None
         self.sim: Simulator | None = None
@@ -56,14 +63,17 @@ class SimRunner:
         rest = RestInput.from_fields(fields)
         model, meta = build_model(rest, self.scene)
         state = model.initial_state()
+        with self.lock:
+            old, old_rest = self.sim, self.rest
         carried = 0
-        if self.sim is not None:
-            new_idx, old_idx = _corresponding_points(rest.points, self.rest.points)
+        if old is not None:
+            now = old.state        # its last accepted state: one object, consistent even while it steps on
+            new_idx, old_idx = _corresponding_points(rest.points, old_rest.points)
             carried = int(new_idx.size)
             if carried:
                 q, v = state.q.copy(), state.v.copy()
-                q[new_idx] = self.sim.state.q[old_idx]
-                v[new_idx] = self.sim.state.v[old_idx]
+                q[new_idx] = now.q[old_idx]
+                v[new_idx] = now.v[old_idx]
                 free = np.ones(model.n_points, bool)
                 free[new_idx] = False
                 fresh = np.flatnonzero(free)
@@ -75,26 +85,28 @@ class SimRunner:
                     q[fresh] = rest.points[fresh] + (q[new_idx] - rest.points[new_idx])[nn]
                     v[fresh] = v[new_idx][nn]
                 # Kept points meet fresh ones at rest: make the state admissible by moving only the fresh ones.
-                q = admissible(model, q, free, self.sim.state.t, project)
-                state = State(q, v, self.sim.state.t, **self._carried_history(rest, new_idx, old_idx, q, fresh,
-                                                                               nn if fresh.size else None))
+                q = admissible(model, q, free, now.t, project)
+                state = State(q, v, now.t, **self._carried_history(now, new_idx, old_idx, q, fresh,
+                                                                     nn if fresh.size else None))
             else:
-                state = State(state.q, state.v, self.sim.state.t)
+                state = State(state.q, state.v, now.t)
         relaxed = None
         if self.scene.relax and not carried:      # a new fabric starts from its relaxed shape; an edit keeps its own
             from .relax import fabric_shape, relax
             state, relaxed = relax(model, state, dt=meta["dt"], **self.scene.relax)
             relaxed.shape = {"as_knitted": fabric_shape(rest, rest.points), "relaxed": fabric_shape(rest, state.q)}
-        self.model, self.rest, self.relax_report = model, rest, relaxed or self.relax_report
-        self.sim = Simulator(model, state, dt=meta["dt"])
-        self.failed, self._debt = "", 0.0
-        self._reset_window()
+        sim = Simulator(model, state, dt=meta["dt"])
+        with self.lock:
+            self.model, self.rest, self.relax_report = model, rest, relaxed or self.relax_report
+            self.sim = sim
+            self.failed, self._debt = "", 0.0
+            self._reset_window()
         return carried
 
-    def _carried_history(self, rest, new_idx, old_idx, q, fresh, nn) -> dict:
-        """Multistep history (BDF2's previous step) for the new model, carried like the positions: an
-        extrapolated start from a loaded state would use the unconstrained acceleration and fail."""
-        old = self.sim.state
+    @staticmethod
+    def _carried_history(old, new_idx, old_idx, q, fresh, nn) -> dict:
+        """Multistep history (BDF2's previous step) for the new model, carried like the positions from the old
+        state: an extrapolated start from a loaded state would use the unconstrained acceleration and fail."""
         if old.prev_q is None or old.prev_dt is None:
             return {}
         prev_q, prev_v = q.copy(), np.zeros_like(q)
@@ -105,10 +117,11 @@ class SimRunner:
         return {"prev_q": prev_q, "prev_v": prev_v, "prev_dt": old.prev_dt}
 
     def reset(self):
-        if self.model is not None:
-            self.sim = Simulator(self.model, self.model.initial_state(), dt=self.sim.dt)
-            self.failed, self._debt = "", 0.0
-            self._reset_window()
+        with self.lock:
+            if self.model is not None:
+                self.sim = Simulator(self.model, self.model.initial_state(), dt=self.sim.dt)
+                self.failed, self._debt = "", 0.0
+                self._reset_window()
 
     @property
     def ready(self) -> bool:
@@ -123,44 +136,59 @@ class SimRunner:
         """Advance by sim_seconds (clipped at the scene's duration), or until `budget` wall seconds are spent.
         SimulationError leaves the last good state in place and marks the runner failed (paused) until reset or a
         new rest state."""
-        if not self.ready or self.failed:
-            return self.sim.state if self.ready else None
-        if self.scene.duration > 0:
-            sim_seconds = min(sim_seconds, self.scene.duration - self.sim.state.t)
-        if sim_seconds <= 0:
-            return self.sim.state
-        t0, steps0, ts0 = time.perf_counter(), self.sim.steps, self.sim.state.t
+        with self.lock:
+            sim = self.sim
+        return self._advance(sim, sim_seconds, budget)
+
+    def _advance(self, sim, sim_seconds, budget):
+        with self.lock:
+            if sim is None or sim is not self.sim or self.failed:
+                return self.sim.state if self.sim is not None else None
+            if self.scene.duration > 0:
+                sim_seconds = min(sim_seconds, self.scene.duration - sim.state.t)
+            if sim_seconds <= 0:
+                return sim.state
+            t0, steps0, ts0 = time.perf_counter(), sim.steps, sim.state.t
         try:
-            self.sim.advance(sim_seconds, budget=budget)
+            sim.advance(sim_seconds, budget=budget)          # not under the lock: a new model need not wait
         except SimulationError as exc:
-            self.sim.state = exc.state if exc.state is not None else self.sim.state
-            self.failed = str(exc)
+            with self.lock:
+                if sim is not self.sim:                     # superseded meanwhile: its failure is moot
+                    return self.sim.state
+                sim.state = exc.state if exc.state is not None else sim.state
+                self.failed = str(exc)
             raise
         finally:
-            self.model = self.sim.model       # sliding bindings re-bind the model as they slip
-            w = self._window
-            w["wall"] += time.perf_counter() - t0
-            w["steps"] += self.sim.steps - steps0
-            w["sim"] += self.sim.state.t - ts0
-        return self.sim.state
+            with self.lock:
+                if sim is self.sim:
+                    self.model = sim.model            # sliding bindings re-bind the model as they slip
+                    w = self._window
+                    w["wall"] += time.perf_counter() - t0
+                    w["steps"] += sim.steps - steps0
+                    w["sim"] += sim.state.t - ts0
+        return sim.state
 
     def advance_paced(self, sim_seconds: float, budget: float | None = None) -> State:
         """Advance by whole nominal steps only, carrying the remainder to the next call (a constant step keeps the
         factorized Jacobian valid), and by at most `budget` wall seconds: bounded work per call. A sim that cannot
         keep up owes at most one second of simulated time; the rest is dropped and counted in `lag` (s)."""
-        if not self.ready or self.failed:
-            return self.sim.state if self.ready else None
-        self._debt += sim_seconds
-        n = int(self._debt / self.sim.dt + 1e-9)
+        with self.lock:
+            sim = self.sim
+            if not self.ready or self.failed:
+                return sim.state if sim is not None else None
+            self._debt += sim_seconds
+            n = int(self._debt / sim.dt + 1e-9)
+            t0 = sim.state.t
         if n:
-            t0 = self.sim.state.t
-            self.advance(n * self.sim.dt, budget)
-            self._debt -= self.sim.state.t - t0
-            cap = max(1.0 * max(self.real_time_factor, 0.0), self.sim.dt)
-            if self._debt > cap:
-                self.lag += self._debt - cap
-                self._debt = cap
-        return self.sim.state
+            self._advance(sim, n * sim.dt, budget)
+            with self.lock:
+                if sim is self.sim:
+                    self._debt -= sim.state.t - t0
+                    cap = max(1.0 * max(self.real_time_factor, 0.0), sim.dt)
+                    if self._debt > cap:
+                        self.lag += self._debt - cap
+                        self._debt = cap
+        return sim.state
 
     def step_n(self, n: int) -> State:
         for _ in range(int(n)):
@@ -173,8 +201,10 @@ class SimRunner:
                         "timers": dict(self.sim.timers) if self.sim else {}}
 
     def diagnostics(self) -> dict:
-        """Fields of SimDiagnostics over the window since the last call (then the window restarts)."""
-        m, s, w = self.model, self.sim, self._window
+        """Fields of SimDiagnostics over the window since the last call (then the window restarts). The caller
+        holds `lock` where another thread may swap the model (messages.outputs does)."""
+        s, w = self.sim, self._window
+        m = s.model                     # the binding set of its current state (sliding re-binds as it steps)
         names = [e.name for e in m.effects + m.constraints]
         phases = list(SolverData.PHASES)
         steps = max(w["steps"], 1)
@@ -202,10 +232,12 @@ class SimRunner:
 
     def reaction_forces(self) -> dict:
         """Total force (N, (3,)) that each pins / prescribed_motion effect applies to the fabric (quasi-static)."""
-        return reaction_forces(self.model, self.sim.state, self._gg)
+        with self.lock:
+            return reaction_forces(self.sim.model, self.sim.state, self._gg)
 
     def yarn_fields(self) -> dict:
         """YarnArray fields of the current state."""
-        r, s = self.rest, self.sim.state
+        with self.lock:
+            r, s = self.rest, self.sim.state
         return {"point_offsets": r.point_offsets, "points": s.q, "velocities": s.v, "tension": r.tension,
                 "radius": r.radius, "linear_density": r.linear_density}

@@ -1,6 +1,8 @@
 """DMS sim node: latched rest state -> yarn states, /clock and diagnostics at the scene's output rate.
 
-The logic (live scene swaps, pacing, verdicts) is knit_sim.live.LiveSim; this node turns messages into calls."""
+The logic (live scene swaps, pacing, verdicts) is knit_sim.live.LiveSim; this node turns messages into calls.
+The stepping runs on a thread of its own (knit_ros.ticker), kicked by the output timer, so a rest state, a service
+call or a parameter is taken while a step is still working: a new rest state supersedes that step."""
 from __future__ import annotations
 
 from rcl_interfaces.msg import SetParametersResult
@@ -15,14 +17,15 @@ from knit_ros import limits
 from knit_ros.msgconv import arrays
 from knit_ros.node import StatusReporter, run
 from knit_ros.qos import CLOCK, LATCHED, REST_STATE, SIM_DIAGNOSTICS, STREAM, YARN_STATE
+from knit_ros.ticker import Ticker
 
 from . import messages
 from .live import LiveSim
 
 
 class SimNode(Node):
-    def __init__(self):
-        super().__init__("sim")
+    def __init__(self, **kwargs):  # kwargs: rclpy Node options (context=... in tests)
+        super().__init__("sim", **kwargs)
         self.declare_parameter("scene", "")               # scene file or built-in name ("" = embedded default)
         self.declare_parameter("real_time_factor", -1.0)  # overrides the scene's when >= 0 (0 = as fast as possible)
         limits.declare(self, limits.SIM)  # size budgets of a rest state (README "Limits")
@@ -39,7 +42,8 @@ class SimNode(Node):
         self.create_service(StepN, "~/step", self._srv_step)
         self.create_service(SetPacing, "~/set_pacing",
                             lambda q, p: self._answer(p, *self.live.set_pacing(q.real_time_factor), False))
-        self._timer = self.create_timer(self.live.period, self._tick)
+        self._stepper = Ticker(self._tick, self._tick_failed, name="sim-stepping")
+        self._timer = self.create_timer(self.live.period, self._stepper.kick)
         self.status.ok(self.live.describe(), source=self.live.scene.source)
 
     def _on_params(self, params):  # setting `scene` swaps it live; a bad one is refused and the current stays
@@ -72,14 +76,24 @@ class SimNode(Node):
             for v in verdicts:
                 self.status.verdict(v)
 
+    def _tick_failed(self, exc):  # not a library error (those are verdicts): stop stepping until reset or new rest
+        with self.live.lock:
+            self.live.runner.failed = f"{type(exc).__name__}: {exc}"
+        self.status.error("sim_failed", f"stepping raised {type(exc).__name__}: {exc}; last good state kept, "
+                          f"paused until reset or a new rest state", generation=self.live.generation)
+
     def _publish(self):
-        try:  # a non-finite value never reaches the wire
-            state, clock, diag = messages.outputs(self.live.runner)
-        except ValueError as exc:
-            return self.status.error("non_finite_state", str(exc), generation=self.live.generation)
-        self.pub_state.publish(state)
-        self.pub_clock.publish(clock)
-        self.pub_diag.publish(diag)
+        with self.live.lock:  # both threads publish: one snapshot at a time, in the order the states were made
+            try:  # a non-finite value never reaches the wire
+                state, clock, diag = messages.outputs(self.live.runner)
+            except ValueError as exc:
+                return self.status.error("non_finite_state", str(exc), generation=self.live.generation)
+            self.pub_state.publish(state)
+            self.pub_clock.publish(clock)
+            self.pub_diag.publish(diag)
+
+    def close(self):
+        self._stepper.close()
 
     def _answer(self, resp, success, message, publish=True):
         resp.success, resp.message = success, message

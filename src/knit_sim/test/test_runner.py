@@ -200,3 +200,51 @@ def test_live_sim_ticks_until_the_scene_is_done_and_refuses_what_it_cannot_do(tm
     assert live.set_pacing(2.0) == (True, "real_time_factor 2") and live.runner.real_time_factor == 2.0
     assert live.reset() == (True, "reset to the rest state") and live.runner.sim.state.t == 0
     assert live.step(2)[0] and live.runner.sim.state.t == pytest.approx(2 * live.runner.sim.dt)
+
+
+@pytest.mark.parametrize("ends", ["steps", "fails"])
+def test_a_new_rest_state_does_not_wait_for_a_step_in_progress_and_supersedes_it(tmp_path, monkeypatch, ends):
+    """The sim node steps on a thread of its own: a rest state that arrives during a long step (a first
+    factorization) is loaded at once; what the superseded step does afterwards never reaches the new model."""
+    import threading
+
+    from knit_sim.errors import SimulationError
+    from knit_sim.integrators import Simulator
+
+    scene = tmp_path / "tiny.yaml"
+    scene.write_text(TINY.replace("duration: 0.05", "duration: 10"))
+    live = LiveSim(real_time_factor=0.0)
+    live.set_scene(str(scene))
+    live.load_rest(dict(fields("gggg\ngggg\n"), generation=1))
+    old_sim = live.runner.sim
+    entered, release = threading.Event(), threading.Event()
+    real_advance = Simulator.advance
+
+    def held(self, duration, budget=None):
+        if self is old_sim:
+            entered.set()
+            assert release.wait(30), "test never released the step"
+            if ends == "fails":
+                raise SimulationError("the superseded step failed", state=self.state)
+        return real_advance(self, duration, budget)
+
+    monkeypatch.setattr(Simulator, "advance", held)
+    verdicts = []
+    ticker = threading.Thread(target=lambda: verdicts.append(live.tick()))
+    ticker.start()
+    assert entered.wait(30)                                  # the tick is inside the old model's step
+    loaded = threading.Thread(target=lambda: verdicts.append(live.load_rest(dict(fields("ggggg\nggggg\n"),
+                                                                                 generation=2))))
+    loaded.start()
+    loaded.join(30)
+    assert not loaded.is_alive() and not release.is_set()   # loaded while the old step is still held
+    assert live.generation == 2 and live.runner.sim is not old_sim and live.runner.sim.state.t == 0
+    release.set()
+    ticker.join(30)
+    assert not ticker.is_alive()
+    runner = live.runner
+    assert runner.sim.state.t == 0 and runner.sim.steps == 0 and not runner.failed   # nothing of the old step
+    assert not [v for v in verdicts[-1] or [] if v.level == "error"]
+    assert all(c.level == "ok" for c in verdicts if hasattr(c, "level"))
+    ticks = live.tick()                                       # and the new model steps on
+    assert ticks is not None and runner.sim.state.t > 0 and not runner.failed
