@@ -78,6 +78,14 @@ def test_realtime_compares_integrators_and_refuses_an_unknown_one(tmp_path, chil
     assert "\nimplicit_euler, dt 0.05 s" in md
     proc = subprocess.run(cmd + ["rk4"], env=child_env(MPLBACKEND="Agg"), capture_output=True, text=True, timeout=60)
     assert proc.returncode == 2 and "rk4" in proc.stderr
+    proc = subprocess.run(cmd + ["implicit_euler", "--dt", "0.025"], env=child_env(MPLBACKEND="Agg"),
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
+    md = (out / "realtime.md").read_text()
+    assert "\nimplicit_euler, dt 0.025 s" in md and "| steps / rejected | 20 / 0 |" in md   # 0.5 s at dt 0.025
+    proc = subprocess.run(cmd + ["bdf2", "--dt", "0"], env=child_env(MPLBACKEND="Agg"), capture_output=True,
+                          text=True, timeout=60)
+    assert proc.returncode == 2 and "--dt" in proc.stderr
 
 
 def test_fabric_bending_replaces_the_scenes_yarn_stiffness():

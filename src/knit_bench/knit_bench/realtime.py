@@ -67,10 +67,10 @@ def _run(scene, fields, T, chunk, progress, label):
     return r, build, time.perf_counter() - t0, failed
 
 
-def measure(scene_name, size, T, first, ref_dt, progress, method=None) -> dict:
-    """All figures of one engine (the one importable here), with the scene's integrator or `method`; the reference
-    is the scene's own integrator at ref_dt and a tight tolerance either way."""
-    scene = _scene(scene_name, T=max(T, first), method=method)
+def measure(scene_name, size, T, first, ref_dt, dt, progress, method=None) -> dict:
+    """All figures of one engine (the one importable here), with the scene's integrator or `method` at the scene's
+    dt or `dt`; the reference is the scene's own integrator at ref_dt and a tight tolerance either way."""
+    scene = _scene(scene_name, T=max(T, first), dt=dt, method=method)
     fields = common.pattern_fields(scene, size)
     r, build, wall, failed = _run(scene, fields, T, 10.0, progress, f"{T:g} s run")
     c = common.counters(r.sim)
@@ -119,6 +119,7 @@ def add_arguments(p):
     p.add_argument("--first", type=float, default=None, help="simulated seconds compared with the converged run "
                    "(default 1; --quick 0.2)")
     p.add_argument("--ref-dt", type=float, default=0.01, help="dt of the converged run, s (default 0.01)")
+    p.add_argument("--dt", type=float, default=None, help="the measured runs' dt in place of the scene's, s")
     p.add_argument("--integrators", default=None, metavar="A,B", help="measure this tree with each of these "
                    "integrators (default: the scene's own), e.g. bdf2,implicit_euler")
     p.add_argument("--baseline", default=None, metavar="DIR", help="also measure the engine of the checkout at "
@@ -155,7 +156,10 @@ def run(args, argv) -> int:
         print(f"knit bench realtime: --baseline {args.baseline}: no src/knit_sim there", file=sys.stderr)
         return 2
     rep = common.Report("realtime", args.out, argv)
-    what = [args.scene, size, T, first, args.ref_dt]
+    if args.dt is not None and not args.dt > 0:
+        print(f"knit bench realtime: --dt must be > 0, got {args.dt}", file=sys.stderr)
+        return 2
+    what = [args.scene, size, T, first, args.ref_dt, args.dt]
     rep.progress(f"{args.scene}" + (f" ({size}x{size} jersey)" if size else "") + f": {T:g} s, then the first "
                  f"{first:g} s against dt {args.ref_dt:g}")
     methods = [m.strip() for m in args.integrators.split(",") if m.strip()] if args.integrators else [None]
