@@ -166,8 +166,8 @@ def test_sim_node_takes_a_new_rest_state_while_a_step_is_held_and_streams_it(ros
         pub.publish(rest_msg("ggggg\nggggg\nggggg\n", 2))
         first = probe.wait_for(lambda: [m for m in probe.messages(YARN_STATE) if m.rest_generation == 2], 30,
                                "the new fabric's first state while the step is held")[0]
-        assert not gate.is_set() and first.sim_time == pytest.approx(
-            max(m.sim_time for m in probe.messages(YARN_STATE) if m.rest_generation == 1), abs=0.05)
+        assert not gate.is_set()
+        assert first.sim_time >= max(m.sim_time for m in probe.messages(YARN_STATE) if m.rest_generation == 1)
         assert _params_reply(probe, "sim").values            # services answer meanwhile too
         gate.set()
         probe.wait_for(lambda: [m for m in probe.messages(YARN_STATE)
@@ -175,6 +175,8 @@ def test_sim_node_takes_a_new_rest_state_while_a_step_is_held_and_streams_it(ros
                        "the new fabric streaming after the held step")
         gens = [m.rest_generation for m in probe.messages(YARN_STATE)]
         assert gens == sorted(gens)                          # nothing of the superseded model after the new one
+        times = [m.sim_time for m in probe.messages(YARN_STATE)]
+        assert times == sorted(times)                        # and time never runs backwards on the wire
     finally:
         gate.set()
         probe.close()

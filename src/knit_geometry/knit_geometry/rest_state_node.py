@@ -5,6 +5,8 @@ topology supersedes one still waiting or being built (latest wins), so a flood o
 """
 from __future__ import annotations
 
+import threading
+
 import numpy as np
 from geometry_msgs.msg import Point
 from rclpy.event_handler import PublisherEventCallbacks
@@ -36,6 +38,8 @@ class RestStateNode(Node):
                                              event_callbacks=PublisherEventCallbacks(matched=self._on_marker_match))
         self.generation = 0
         self._last = None          # the newest published rest state message
+        self._markers_lock = threading.Lock()   # two threads publish markers (worker, and a listener's match)
+        self._markers_gen = 0                   # generation of the latched markers: never replaced by an older one
         # The pattern node may run on another host (the machine side): say so when it goes silent.
         self.watch = PublisherWatch(self, self.status, TopologyMsg, TOPOLOGY, lambda: self.generation)
         self.worker = LatestWorker("rest-state-build")
@@ -62,7 +66,7 @@ class RestStateNode(Node):
         self.generation += 1
         out.generation = self.generation
         out.topology_generation = msg.generation
-        out.header.stamp = stamp = self.get_clock().now().to_msg()
+        out.header.stamp = self.get_clock().now().to_msg()
         self.pub.publish(out)
         self._last = out
         n_pts = len(out.yarns.points) // 3
@@ -70,12 +74,23 @@ class RestStateNode(Node):
                        f"points, {len(out.bindings.row_offsets) - 1 if len(out.bindings.row_offsets) else 0} "
                        f"binding constraints (topology {msg.generation})", generation=self.generation)
         if self.markers.get_subscription_count():      # last: the sim and the status need not wait for RViz
-            self.markers.publish(yarn_markers(out, stamp))
+            self._publish_markers(out)
 
     def _on_marker_match(self, info):
         last = self._last
-        if info.current_count_change > 0 and last is not None:
-            self.markers.publish(yarn_markers(last, last.header.stamp))
+        if (info.total_count_change > 0 or info.current_count_change > 0) and last is not None:
+            self._publish_markers(last)
+
+    def _publish_markers(self, rest: RestStateMsg):
+        try:
+            markers = yarn_markers(rest, rest.header.stamp)
+            with self._markers_lock:
+                if rest.generation >= self._markers_gen:
+                    self._markers_gen = rest.generation
+                    self.markers.publish(markers)
+        except Exception as exc:  # noqa: BLE001 - the rest state is out; a marker failure must not stop the node
+            self.status.error("markers_failed", f"markers of rest state {rest.generation}: {exc}",
+                              generation=rest.generation)
 
     def close(self):
         self.worker.close()

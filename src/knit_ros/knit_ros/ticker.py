@@ -35,7 +35,10 @@ class Ticker:
             try:
                 self._fn()
             except Exception as exc:  # noqa: BLE001 - the node reports it and keeps ticking
-                self._on_error(exc)
+                try:
+                    self._on_error(exc)
+                except Exception:  # noqa: BLE001 - e.g. reporting during shutdown: the thread must go on
+                    pass
             self.runs += 1
 
     def close(self, timeout: Optional[float] = 10.0) -> bool:

@@ -11,6 +11,9 @@ from .runner import SimRunner
 from .scene import Scene, SceneError, load_scene
 
 
+STEP_WAIT = 1.0   # s the step service waits for a tick in progress (a first factorization may take minutes)
+
+
 @dataclass(frozen=True)
 class Verdict:
     """A status to report: level 'ok', 'warn' or 'error', a code, a text and where it applies."""
@@ -106,7 +109,7 @@ class LiveSim:
         period = 1.0 / r.scene.output_rate
         if not r.ready or r.paused or r.failed or r.done:
             return None
-        out = []
+        sim, out = r.sim, []
         try:
             if r.real_time_factor > 0:
                 r.advance_paced(r.real_time_factor * period, budget=period)
@@ -115,8 +118,9 @@ class LiveSim:
         except KnitSimError as exc:
             out.append(Verdict("error", "integrator_failed", f"{exc}; last good state kept, paused until reset or "
                                f"a new rest state", generation=self.generation))
-        if r is not self.runner:          # a new scene took over while this one stepped: nothing of it to say
-            return []
+        with self.lock:   # a new scene or rest state took over (or is being built) while this stepped: nothing
+            if r is not self.runner or r.loading or r.sim is not sim:   # of it to say or publish
+                return None
         now = time.monotonic() if now is None else now
         if r.sim.rejections > self._warned_at and now - self._warned > 1.0:   # within a second, not every tick
             self._warned, self._warned_at = now, r.sim.rejections
@@ -136,13 +140,17 @@ class LiveSim:
         return True, "paused" if paused else "running"
 
     def step(self, n: int) -> tuple[bool, str]:
-        with self._stepping:
+        if not self._stepping.acquire(timeout=STEP_WAIT):
+            return False, f"busy: a step is in progress (more than {STEP_WAIT:g} s); try again"
+        try:
             if not self.runner.ready:
                 return False, "no model yet"
             try:
                 self.runner.step_n(n)
             except KnitSimError as exc:
                 return False, str(exc)
+        finally:
+            self._stepping.release()
         return True, f"{n} step(s)"
 
     def set_pacing(self, real_time_factor: float) -> tuple[bool, str]:

@@ -17,12 +17,12 @@ def outputs(runner) -> tuple[YarnState, Clock, SimDiagnostics]:
 
 
 def _outputs(runner):
-    s = runner.sim.state
+    s, m = runner.sim.state, runner.sim.model     # read once: the stepping thread replaces them without the lock
     state = fill(YarnState(), {"sim_time": s.t, "rest_generation": runner.rest.generation,
-                               "yarns": runner.yarn_fields()})
+                               "yarns": runner.yarn_fields(s)})
     sec = int(s.t)
     state.header.stamp = stamp = Time(sec=sec, nanosec=int(round((s.t - sec) * 1e9)) % 1_000_000_000)
     state.header.frame_id = "fabric"
-    diag = fill(SimDiagnostics(), runner.diagnostics())
+    diag = fill(SimDiagnostics(), runner.diagnostics(s, m))
     diag.header.stamp = stamp
     return state, Clock(clock=stamp), diag

@@ -53,6 +53,7 @@ class SimRunner:
         self.lag = 0.0            # sim time dropped because the sim could not keep up (s)
         self._gg: dict = {}       # G G^T factor of the current model (reaction forces)
         self._window = {"sim": 0.0, "wall": 0.0, "steps": 0, "timers": {}}
+        self.loading = 0          # load_rest calls between their snapshot of the old state and the swap
         self.relax_report = None  # knit_sim.relax.RelaxReport of the last model that started relaxed
 
     # -- model lifecycle ---------------------------------------------------------------------------------------
@@ -62,12 +63,22 @@ class SimRunner:
         and state stay (the exception propagates)."""
         rest = RestInput.from_fields(fields)
         model, meta = build_model(rest, self.scene)
-        state = model.initial_state()
         with self.lock:
+            # From the snapshot on, the old simulator takes no new step and what a step in progress makes is not
+            # output: the new model starts at the snapshot's time, so time never runs backwards on the wire.
             old, old_rest = self.sim, self.rest
+            now = old.state if old is not None else None
+            self.loading += 1
+        try:
+            return self._load(rest, model, meta, old, old_rest, now)
+        finally:
+            with self.lock:
+                self.loading -= 1
+
+    def _load(self, rest, model, meta, old, old_rest, now) -> int:
+        state = model.initial_state()
         carried = 0
         if old is not None:
-            now = old.state        # its last accepted state: one object, consistent even while it steps on
             new_idx, old_idx = _corresponding_points(rest.points, old_rest.points)
             carried = int(new_idx.size)
             if carried:
@@ -142,7 +153,7 @@ class SimRunner:
 
     def _advance(self, sim, sim_seconds, budget):
         with self.lock:
-            if sim is None or sim is not self.sim or self.failed:
+            if sim is None or sim is not self.sim or self.failed or self.loading:
                 return self.sim.state if self.sim is not None else None
             if self.scene.duration > 0:
                 sim_seconds = min(sim_seconds, self.scene.duration - sim.state.t)
@@ -151,12 +162,13 @@ class SimRunner:
             t0, steps0, ts0 = time.perf_counter(), sim.steps, sim.state.t
         try:
             sim.advance(sim_seconds, budget=budget)          # not under the lock: a new model need not wait
-        except SimulationError as exc:
+        except Exception as exc:  # noqa: BLE001 - re-raised unless superseded
             with self.lock:
                 if sim is not self.sim:                     # superseded meanwhile: its failure is moot
                     return self.sim.state
-                sim.state = exc.state if exc.state is not None else sim.state
-                self.failed = str(exc)
+                if isinstance(exc, SimulationError) and exc.state is not None:
+                    sim.state = exc.state
+                self.failed = f"{type(exc).__name__}: {exc}" if not isinstance(exc, SimulationError) else str(exc)
             raise
         finally:
             with self.lock:
@@ -200,20 +212,22 @@ class SimRunner:
         self._window = {"sim": 0.0, "wall": 0.0, "steps": 0,
                         "timers": dict(self.sim.timers) if self.sim else {}}
 
-    def diagnostics(self) -> dict:
-        """Fields of SimDiagnostics over the window since the last call (then the window restarts). The caller
-        holds `lock` where another thread may swap the model (messages.outputs does)."""
+    def diagnostics(self, state: State | None = None, model: Model | None = None) -> dict:
+        """Fields of SimDiagnostics over the window since the last call (then the window restarts), of `state`
+        and `model` (default: the simulator's now). The caller holds `lock` where another thread may swap the model,
+        and passes the state it publishes: the stepping thread replaces it unlocked (messages.outputs does)."""
         s, w = self.sim, self._window
-        m = s.model                     # the binding set of its current state (sliding re-binds as it steps)
+        st = state if state is not None else s.state
+        m = model if model is not None else s.model   # the binding set of its state (sliding re-binds as it steps)
         names = [e.name for e in m.effects + m.constraints]
         phases = list(SolverData.PHASES)
         steps = max(w["steps"], 1)
         timers = {n: (s.timers.get(n, 0.0) - w["timers"].get(n, 0.0)) / steps for n in names + phases}
-        pot = m.potential_energies(s.state.q, s.state.t, s.state.aux)
+        pot = m.potential_energies(st.q, st.t, st.aux)
         out = {
-            "sim_time": s.state.t, "dt": s.h, "integrator": m.integrator, "steps": s.steps,
-            "rejected_steps": s.rejections, "constraint_residual": m.constraint_residual(s.state.q, s.state.t),
-            "kinetic_energy": m.kinetic_energy(s.state.v),
+            "sim_time": st.t, "dt": s.h, "integrator": m.integrator, "steps": s.steps,
+            "rejected_steps": s.rejections, "constraint_residual": m.constraint_residual(st.q, st.t),
+            "kinetic_energy": m.kinetic_energy(st.v),
             "effect_names": names + phases,
             "effect_energy": [pot.get(n, 0.0) for n in names] + [0.0] * len(phases),
             "effect_time": [timers[n] for n in names + phases],
@@ -222,11 +236,11 @@ class SimRunner:
             "paused": bool(self.paused or self.failed or self.done),
         }
         if self.scene.reaction_forces:
-            forces = self.reaction_forces()
+            forces = reaction_forces(m, st, self._gg)
             out["reaction_names"] = list(forces)
             out["reaction_force"] = np.array(list(forces.values())).ravel()
             out["prescribed_displacement"] = np.array(
-                [c.s(s.state.t) * c.vel for c in m.constraints if c.name == "prescribed_motion"]).ravel()
+                [c.s(st.t) * c.vel for c in m.constraints if c.name == "prescribed_motion"]).ravel()
         self._reset_window()
         return out
 
@@ -235,9 +249,9 @@ class SimRunner:
         with self.lock:
             return reaction_forces(self.sim.model, self.sim.state, self._gg)
 
-    def yarn_fields(self) -> dict:
-        """YarnArray fields of the current state."""
+    def yarn_fields(self, state: State | None = None) -> dict:
+        """YarnArray fields of `state` (default: the current state)."""
         with self.lock:
-            r, s = self.rest, self.sim.state
+            r, s = self.rest, state if state is not None else self.sim.state
         return {"point_offsets": r.point_offsets, "points": s.q, "velocities": s.v, "tension": r.tension,
                 "radius": r.radius, "linear_density": r.linear_density}

@@ -42,6 +42,7 @@ class SimNode(Node):
         self.create_service(StepN, "~/step", self._srv_step)
         self.create_service(SetPacing, "~/set_pacing",
                             lambda q, p: self._answer(p, *self.live.set_pacing(q.real_time_factor), False))
+        self._closing = False
         self._stepper = Ticker(self._tick, self._tick_failed, name="sim-stepping")
         self._timer = self.create_timer(self.live.period, self._stepper.kick)
         self.status.ok(self.live.describe(), source=self.live.scene.source)
@@ -70,6 +71,8 @@ class SimNode(Node):
             self._publish()
 
     def _tick(self):
+        if self._closing:
+            return
         verdicts = self.live.tick()
         if verdicts is not None:
             self._publish()
@@ -79,10 +82,14 @@ class SimNode(Node):
     def _tick_failed(self, exc):  # not a library error (those are verdicts): stop stepping until reset or new rest
         with self.live.lock:
             self.live.runner.failed = f"{type(exc).__name__}: {exc}"
+        if self._closing or not self.context.ok():
+            return
         self.status.error("sim_failed", f"stepping raised {type(exc).__name__}: {exc}; last good state kept, "
                           f"paused until reset or a new rest state", generation=self.live.generation)
 
     def _publish(self):
+        if self._closing or not self.context.ok():
+            return None
         with self.live.lock:  # both threads publish: one snapshot at a time, in the order the states were made
             try:  # a non-finite value never reaches the wire
                 state, clock, diag = messages.outputs(self.live.runner)
@@ -92,7 +99,9 @@ class SimNode(Node):
             self.pub_clock.publish(clock)
             self.pub_diag.publish(diag)
 
-    def close(self):
+    def close(self):  # stop kicking, then wait for the tick in progress (it publishes nothing now)
+        self._closing = True
+        self._timer.cancel()
         self._stepper.close()
 
     def _answer(self, resp, success, message, publish=True):

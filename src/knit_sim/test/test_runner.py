@@ -202,7 +202,7 @@ def test_live_sim_ticks_until_the_scene_is_done_and_refuses_what_it_cannot_do(tm
     assert live.step(2)[0] and live.runner.sim.state.t == pytest.approx(2 * live.runner.sim.dt)
 
 
-@pytest.mark.parametrize("ends", ["steps", "fails"])
+@pytest.mark.parametrize("ends", ["steps", "fails", "errs"])
 def test_a_new_rest_state_does_not_wait_for_a_step_in_progress_and_supersedes_it(tmp_path, monkeypatch, ends):
     """The sim node steps on a thread of its own: a rest state that arrives during a long step (a first
     factorization) is loaded at once; what the superseded step does afterwards never reaches the new model."""
@@ -226,6 +226,8 @@ def test_a_new_rest_state_does_not_wait_for_a_step_in_progress_and_supersedes_it
             assert release.wait(30), "test never released the step"
             if ends == "fails":
                 raise SimulationError("the superseded step failed", state=self.state)
+            if ends == "errs":
+                raise IndexError("a bug in the superseded model")
         return real_advance(self, duration, budget)
 
     monkeypatch.setattr(Simulator, "advance", held)
@@ -248,3 +250,58 @@ def test_a_new_rest_state_does_not_wait_for_a_step_in_progress_and_supersedes_it
     assert all(c.level == "ok" for c in verdicts if hasattr(c, "level"))
     ticks = live.tick()                                       # and the new model steps on
     assert ticks is not None and runner.sim.state.t > 0 and not runner.failed
+
+
+def test_while_a_new_model_is_built_the_old_one_neither_steps_nor_outputs_so_time_never_runs_backwards(
+        tmp_path, monkeypatch):
+    import threading
+
+    import knit_sim.runner as runner_mod
+    from knit_sim import live as live_mod
+
+    scene = tmp_path / "tiny.yaml"
+    scene.write_text(TINY.replace("duration: 0.05", "duration: 10"))
+    live = LiveSim(real_time_factor=0.0)
+    live.set_scene(str(scene))
+    live.load_rest(dict(fields("gggg\ngggg\n"), generation=1))
+    assert live.tick() is not None
+    t_snapshot = live.runner.sim.state.t
+    entered, release = threading.Event(), threading.Event()
+    real_admissible = runner_mod.admissible
+
+    def held(*a, **kw):
+        entered.set()
+        assert release.wait(30)
+        return real_admissible(*a, **kw)
+    monkeypatch.setattr(runner_mod, "admissible", held)
+    loader = threading.Thread(target=lambda: live.load_rest(dict(fields("gggg\ngggg\ngggg\n"), generation=2)))
+    loader.start()
+    assert entered.wait(30)                                  # the new model is being built from the snapshot
+    assert live.tick() is None and live.runner.sim.state.t == t_snapshot   # the old one takes no step meanwhile
+    release.set()
+    loader.join(30)
+    assert not loader.is_alive() and live.generation == 2 and live.runner.sim.state.t == t_snapshot
+    # the step service does not hold its caller behind a long tick
+    monkeypatch.setattr(live_mod, "STEP_WAIT", 0.05)
+    with live._stepping:
+        ok, why = live.step(1)
+    assert not ok and why.startswith("busy")
+
+
+def test_a_model_error_out_of_a_step_pauses_the_runner_once(tmp_path, monkeypatch):
+    from knit_sim.errors import ModelError
+    from knit_sim.integrators import Simulator
+
+    scene = tmp_path / "tiny.yaml"
+    scene.write_text(TINY.replace("duration: 0.05", "duration: 10"))
+    live = LiveSim(real_time_factor=0.0)
+    live.set_scene(str(scene))
+    live.load_rest(fields("gggg\ngggg\n"))
+
+    def broken(self, duration, budget=None):
+        raise ModelError("implicit step matrix is singular")
+    monkeypatch.setattr(Simulator, "advance", broken)
+    first = live.tick()
+    assert [v.code for v in first] == ["integrator_failed"] and "singular" in live.runner.failed
+    assert live.tick() is None                               # paused, not retried (and reported) every period
+    assert live.reset()[0] and not live.runner.failed
