@@ -188,10 +188,8 @@ def _eval_global(basis, q, off, seg, u):
 
 def _d2(A, B):
     """Pairwise squared distances (k, m, n) between A (k, m, 3) and B (k, n, 3)."""
-    ab = A[:, :, None, 0] * B[:, None, :, 0]      # the dot product coordinate by coordinate: ~5x faster than
-    ab += A[:, :, None, 1] * B[:, None, :, 1]     # einsum's generic loop, and the same sum in the same order
-    ab += A[:, :, None, 2] * B[:, None, :, 2]
-    return np.einsum("kmd,kmd->km", A, A)[:, :, None] + np.einsum("knd,knd->kn", B, B)[:, None, :] - 2.0 * ab
+    return (np.einsum("kmd,kmd->km", A, A)[:, :, None] + np.einsum("knd,knd->kn", B, B)[:, None, :]
+            - 2.0 * np.einsum("kmd,knd->kmn", A, B))
 
 
 def _closest(basis, q, off_a, sa, off_b, sb, per=8, refinements=2):
@@ -225,8 +223,8 @@ def _closest(basis, q, off_a, sa, off_b, sb, per=8, refinements=2):
     return best[0], best[1], best[2], best[3], np.linalg.norm(A - B, axis=1)
 
 
-CLOSEST_CHUNK = 256   # pull-throughs searched at once: ~4 MB of temporaries, reused rather than page-faulted anew
-                      # (a 20x20 jersey built faster in chunks of 256 than of 2048 on our machine)
+CLOSEST_CHUNK = 256   # distinct shapes searched at once: ~4 MB of temporaries, reused rather than page-faulted anew
+                      # (before shapes were shared, a 20x20 jersey built faster in chunks of 256 than of 2048 here)
 
 
 SAME_SHAPE = 1e-12   # m: pull-throughs whose control points agree to this, up to a translation, share a search
@@ -291,19 +289,13 @@ def _bindings(topo, p: GeometryParams, yarns, offsets, stitch_yarn, knot1_index,
     bc, bp = knot1_index[ch_a] - 1, knot1_index[pa_a] - 1      # first segment of child / parent stitch
     # contact searches: (kind 0 = leg over head, kind 1 = foot behind leg) x (first half, second half)
     searches = ((0, [1, 2, 3], [3, 4]), (0, [4, 5, 6], [3, 4]), (1, [0, 1], [1, 2, 5, 6]), (1, [6, 7], [1, 2, 5, 6]))
-    found = {}
-    for pair in ((0, 1), (2, 3)):   # searches of the same widths run as one batch (half the numpy calls)
-        (_, cs0, ps), (_, cs1, _) = searches[pair[0]], searches[pair[1]]
-        if npair:
-            res = _closest_chunked(basis, q, np.tile(offs[yc_a], 2),
-                                   np.concatenate([bc[:, None] + np.array(cs0), bc[:, None] + np.array(cs1)]),
-                                   np.tile(offs[yp_a], 2), np.tile(bp[:, None] + np.array(ps), (2, 1)))
-            found[pair[0]], found[pair[1]] = ([r[:npair] for r in res[:4]], [r[npair:] for r in res[:4]])
-        else:
-            found[pair[0]] = found[pair[1]] = [np.zeros(0, np.int64), np.zeros(0), np.zeros(0, np.int64), np.zeros(0)]
     C = []
-    for s, (kind, cs, ps) in enumerate(searches):
-        sa, ua, sb, ub = found[s]
+    for kind, cs, ps in searches:
+        if npair:
+            sa, ua, sb, ub, _ = _closest_chunked(basis, q, offs[yc_a], bc[:, None] + np.array(cs),
+                                                 offs[yp_a], bp[:, None] + np.array(ps))
+        else:
+            sa = sb = np.zeros(0, np.int64); ua = ub = np.zeros(0)
         ia = offs[yc_a][:, None] + sa[:, None] + np.arange(4)
         ib = offs[yp_a][:, None] + sb[:, None] + np.arange(4)
         C.append((kind, sa, ua, sb, ub, ia, basis.weights(ua).reshape(-1, 4), ib, basis.weights(ub).reshape(-1, 4)))

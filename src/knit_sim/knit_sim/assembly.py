@@ -30,7 +30,6 @@ class BlockAssembler:
         self.indices = np.empty(self.nnz, dtype=np.int32)
         self.indices[slot.ravel()] = np.broadcast_to(3 * bj[:, None, None] + ax[None, None, :], slot.shape).ravel()
         self.inverse = slot[binv].ravel()
-        self.n_entries = self.inverse.size
 
     @classmethod
     def dense_blocks(cls, point_idx: np.ndarray, n_points: int) -> "BlockAssembler":

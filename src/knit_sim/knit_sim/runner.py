@@ -168,7 +168,7 @@ class SimRunner:
                     return self.sim.state
                 if isinstance(exc, SimulationError) and exc.state is not None:
                     sim.state = exc.state
-                self.failed = f"{type(exc).__name__}: {exc}" if not isinstance(exc, SimulationError) else str(exc)
+                self.failed = str(exc) if isinstance(exc, SimulationError) else f"{type(exc).__name__}: {exc}"
             raise
         finally:
             with self.lock:

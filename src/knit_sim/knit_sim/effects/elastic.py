@@ -342,7 +342,7 @@ class Bending(_SegmentEffect):
                   + np.einsum("sgk,sgl,sgij->sklij", W1, W2, Hab, optimize=True)
                   + np.einsum("sgk,sgl,sgji->sklij", W2, W1, Hab, optimize=True)
                   + np.einsum("sgk,sgl,sgij->sklij", W2, W2, Hbb, optimize=True))
-        return self.disc.segment_assembler().assemble(blocks)
+        return self._assemble(blocks)
 
     def _aux(self, ctx):
         aux = getattr(ctx, "aux", None)
