@@ -248,8 +248,11 @@ def test_a_new_rest_state_does_not_wait_for_a_step_in_progress_and_supersedes_it
     assert runner.sim.state.t == 0 and runner.sim.steps == 0 and not runner.failed   # nothing of the old step
     assert not [v for v in verdicts[-1] or [] if v.level == "error"]
     assert all(c.level == "ok" for c in verdicts if hasattr(c, "level"))
-    ticks = live.tick()                                       # and the new model steps on
-    assert ticks is not None and runner.sim.state.t > 0 and not runner.failed
+    # and the new model steps on (its first step is rejected once at dt 0.01 and retried at 0.005 s, which may
+    # fall in the next tick: a tick is bounded by one output period of wall time)
+    ticks = [live.tick() for _ in range(100) if runner.sim.state.t == 0]
+    assert all(t is not None for t in ticks) and runner.sim.state.t > 0 and not runner.failed
+    assert not [v for vs in ticks for v in vs if v.level == "error"]
 
 
 def test_while_a_new_model_is_built_the_old_one_neither_steps_nor_outputs_so_time_never_runs_backwards(
