@@ -43,7 +43,7 @@ def in_process(scene, text):
     r = SimRunner(scene)
     r.load_rest(fields)
     t3 = time.perf_counter()
-    messages.outputs(r)
+    messages.yarn_state(r, messages.snapshot(r))   # as the node does: the diagnostics follow it
     t4 = time.perf_counter()
     r.advance(r.sim.dt)
     t5 = time.perf_counter()

@@ -122,13 +122,14 @@ def _yarn_groups(topo, mode: str):
     return [groups[k] for k in keys], [(k, -1) for k in keys]
 
 
-def _shared(kn: np.ndarray, f: LoopFrames, a: int, b: int) -> np.ndarray:
-    """The sinker point shared by consecutive loops a (its knot 9) and b (its knot 1)."""
+def _shared(kn: np.ndarray, f: LoopFrames, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """The sinker points shared by consecutive loops a (their knot 9) and b (their knot 1), (k, 3)."""
     pa, pb = kn[a, 9], kn[b, 1]
     out = 0.5 * (pa + pb)
-    if f.bed_low[a] == f.bed_low[b]:
-        s = 1.0 if f.bed_low[a] == 0 else -1.0
-        out[2] = pa[2] if s * pa[2] < s * pb[2] else pb[2]  # the deeper one (further behind)
+    s = np.where(f.bed_low[a] == 0, 1.0, -1.0)
+    deeper = np.where(s * pa[:, 2] < s * pb[:, 2], pa[:, 2], pb[:, 2])   # the deeper one (further behind)
+    same = f.bed_low[a] == f.bed_low[b]
+    out[same, 2] = deeper[same]
     return out
 
 
@@ -146,11 +147,14 @@ def _assemble(topo, f: LoopFrames, kn: np.ndarray, p: GeometryParams):
         for gi, ri in enumerate(group):
             row = rows[ri]
             lp = list(row.loops)
-            for q in lp:
-                if not (0 <= q < n_loops):
-                    raise GeometryError(f"row lists unknown loop {q}", what="row.loops", where=f"row {ri}")
-                if stitch_yarn[q] >= 0:
-                    raise GeometryError("loop listed in two rows", what="row.loops", where=f"loop {q}")
+            la = np.asarray(lp, dtype=np.int64)
+            unknown = (la < 0) | (la >= n_loops)
+            if unknown.any():
+                raise GeometryError(f"row lists unknown loop {la[np.argmax(unknown)]}", what="row.loops",
+                                    where=f"row {ri}")
+            twice = stitch_yarn[la] >= 0
+            if twice.any():
+                raise GeometryError("loop listed in two rows", what="row.loops", where=f"loop {la[np.argmax(twice)]}")
             if gi == 0:
                 pts.append(kn[lp[0], 0][None])          # phantom start point
             else:
@@ -167,11 +171,12 @@ def _assemble(topo, f: LoopFrames, kn: np.ndarray, p: GeometryParams):
             # knot 1 of the first loop, then knots 2..8 and the shared sinker of each loop
             body = np.empty((1 + 8 * len(lp), 3))
             body[0] = kn[lp[0], 1]
-            for j, q in enumerate(lp):
-                body[1 + 8 * j: 8 + 8 * j] = kn[q, 2:9]
-                body[8 + 8 * j] = _shared(kn, f, q, lp[j + 1]) if j + 1 < len(lp) else kn[q, 9]
-                stitch_yarn[q] = yi
-                knot1_index[q] = base + 8 * j
+            per_loop = body[1:].reshape(len(lp), 8, 3)
+            per_loop[:, :7] = kn[la, 2:9]
+            per_loop[:-1, 7] = _shared(kn, f, la[:-1], la[1:])
+            per_loop[-1, 7] = kn[la[-1], 9]
+            stitch_yarn[la] = yi
+            knot1_index[la] = base + 8 * np.arange(len(lp))
             pts.append(body)
             prev_end = (body[-1], float(f.direction[lp[-1]]))
             prev_z10 = kn[lp[-1], 10, 2]
@@ -264,7 +269,7 @@ def _affine(q, pt_idx, pt_w, g, what_pairs, pairs):
     f_idx = g[:, None] + np.array([0, 8, 2, 4, 6])
     F0 = 0.5 * (q[f_idx[:, 0]] + q[f_idx[:, 1]])
     M = np.stack([q[f_idx[:, 2]] - F0, q[f_idx[:, 3]] - F0, q[f_idx[:, 4]] - F0], axis=-1)  # (k, 3, 3)
-    cond = np.linalg.cond(M) if len(M) else np.zeros(0)
+    cond = np.linalg.cond(M, "fro") if len(M) else np.zeros(0)   # inf when singular; 3x cheaper than the SVD's
     bad = ~np.isfinite(cond) | (cond > FRAME_COND_MAX)
     if np.any(bad):
         i = int(np.argmax(bad))
@@ -433,30 +438,40 @@ _BINDING_FIELDS = ("row_offsets", "point_index", "weight", "constraint_pull", "c
 
 
 def to_fields(rest: RestState) -> dict:
-    """Message fields of knit_interfaces/RestState (without header/generation stamps): plain lists,
-    nested dicts for ``yarns`` (YarnArray) and ``bindings`` (Bindings); arrays flattened row-major."""
-    pts = rest.points
+    """Message fields of knit_interfaces/RestState (without header/generation stamps): numpy arrays (float64,
+    int64; copies, flattened row-major), nested dicts for ``yarns`` (YarnArray) and ``bindings`` (Bindings). Not
+    lists: a 20x20 jersey's 30,000 numbers cost 7 ms as Python lists, there and back."""
+    def f(x):
+        return np.asarray(x).astype(np.float64).reshape(-1)
+
+    def i(x):
+        return np.asarray(x).astype(np.int64).reshape(-1)
     return {
         "yarn_mode": rest.yarn_mode,
         "yarns": {
-            "point_offsets": [int(x) for x in rest.point_offsets],
-            "points": pts.reshape(-1).astype(float).tolist(),
-            "velocities": [],
-            "tension": rest.tension.astype(float).tolist(),
-            "radius": rest.radius.astype(float).tolist(),
-            "linear_density": rest.linear_density.astype(float).tolist(),
-            "yarn_carrier": [int(x) for x in rest.yarn_carrier],
-            "yarn_row": [int(x) for x in rest.yarn_row],
+            "point_offsets": i(rest.point_offsets),
+            "points": f(rest.points),
+            "velocities": np.zeros(0),
+            "tension": f(rest.tension),
+            "radius": f(rest.radius),
+            "linear_density": f(rest.linear_density),
+            "yarn_carrier": i(rest.yarn_carrier),
+            "yarn_row": i(rest.yarn_row),
         },
-        "stitch_loop": [int(x) for x in rest.stitch_loop],
-        "stitch_yarn": [int(x) for x in rest.stitch_yarn],
-        "stitch_row": [int(x) for x in rest.stitch_row],
-        "stitch_segment_begin": [int(x) for x in rest.stitch_segment_begin],
-        "stitch_segment_end": [int(x) for x in rest.stitch_segment_end],
-        "bonding_points": rest.bonding_points.reshape(-1).astype(float).tolist(),
-        "bonding_bed": [int(x) for x in rest.bonding_bed.reshape(-1)],
-        "bindings": {name: np.asarray(getattr(rest.bindings, name)).tolist() for name in _BINDING_FIELDS},
+        "stitch_loop": i(rest.stitch_loop),
+        "stitch_yarn": i(rest.stitch_yarn),
+        "stitch_row": i(rest.stitch_row),
+        "stitch_segment_begin": i(rest.stitch_segment_begin),
+        "stitch_segment_end": i(rest.stitch_segment_end),
+        "bonding_points": f(rest.bonding_points),
+        "bonding_bed": i(rest.bonding_bed),
+        "bindings": {name: _binding_field(getattr(rest.bindings, name)) for name in _BINDING_FIELDS},
         "needle_pitch": float(rest.needle_pitch),
         "bed_spacing": float(rest.bed_spacing),
         "course_spacing": float(rest.course_spacing),
     }
+
+
+def _binding_field(x) -> np.ndarray:
+    a = np.asarray(x)
+    return (a.astype(np.float64) if a.dtype.kind == "f" else a.astype(np.int64)).reshape(-1)

@@ -77,9 +77,10 @@ class SegmentQuadrature:
         op = self._ops.get(id(W))
         if op is None:
             S, G, _ = W.shape
-            rows = np.broadcast_to(np.arange(S * G).reshape(S, G, 1), W.shape)
-            cols = np.broadcast_to(self.seg_idx[:, None, :], W.shape)
-            B = sp.csr_matrix((W.ravel(), (rows.ravel(), cols.ravel())), shape=(S * G, self._n_points))
+            # four entries per row, laid out directly (no COO sort); a repeated column (a clamped yarn end)
+            # stays as two entries, which every product sums
+            cols = np.broadcast_to(self.seg_idx[:, None, :], W.shape).reshape(-1)
+            B = sp.csr_matrix((W.reshape(-1), cols, np.arange(0, 4 * S * G + 1, 4)), shape=(S * G, self._n_points))
             op = self._ops[id(W)] = (B, B.T.tocsr(), W)      # W kept: its id stays valid
         return op
 

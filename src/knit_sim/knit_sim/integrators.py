@@ -46,6 +46,7 @@ class StepInfo:
     method: str = ""
     increments: list = field(default_factory=list)   # mass-weighted RMS Newton increments (m)
     wall: float = 0.0                                 # s
+    interrupted: bool = False                         # given up on request (SolverData.interrupt), not failed
 
     @property
     def total_energy(self) -> float:
@@ -146,6 +147,7 @@ def _implicit(model: Model, data: SolverData, state: State, h: float, method: st
     x, parts = minimize(model, data, ctx, xhat, q0, c, rep)
     info.newton_iterations, info.line_search_cuts = rep.iterations, rep.line_search_cuts
     info.jacobian_refreshes, info.increments = rep.refreshes, rep.increments
+    info.interrupted = rep.interrupted
     if x is None:
         info.reason = rep.reason
         return state, info
@@ -212,7 +214,8 @@ class Simulator:
     consecutive rejections, or below options.dt_min, SimulationError is raised carrying the last good state (a
     step that cannot succeed ends in seconds, not in a minute-long halving). After a success the step grows back
     by 2x up to the nominal dt. `advance(..., budget=s)` returns after about s wall seconds even if the duration is
-    not reached (bounded work per call: the sim node's tick)."""
+    not reached (bounded work per call: the sim node's tick); it also returns, leaving the state as it is, as soon as
+    `data.interrupt()` is true (checked before each step and between Newton iterations)."""
 
     def __init__(self, model: Model, state: Optional[State] = None, dt: float = 1e-3,
                  check_energy: bool = True, data: Optional[SolverData] = None):
@@ -229,7 +232,9 @@ class Simulator:
         self.max_step_wall = 0.0          # s, slowest accepted step (after the first)
         bbox = np.ptp(model.disc.rest_q, axis=0)
         self.energy_floor = model.mass.total * 9.81 * float(np.linalg.norm(bbox)) + 1e-300
-        self._energy = model.total_energy(self.state) if check_energy else None
+        self._energies = None             # (state, model, potential energy per effect (J)) last computed
+        self._energy = None               # J, total energy of the state stepped from (at the first advance: a
+                                          # new model's first state goes out without waiting for it)
         # prescribed motion and loads do work on the fabric: a rise of its energy is then no sign of failure
         self.driven = any(c.name == "prescribed_motion" for c in model.constraints) or \
             any(e.name == "load" for e in model.effects)
@@ -237,6 +242,19 @@ class Simulator:
         self.last_rejection = ""          # why the last rejected step failed (diagnostics)
         self._streak = 0                  # consecutive rejections
         self._slide_cache: dict = {}      # G G^T factor of the current binding set (sliding)
+
+    def potential_energies(self, state: State, model: Model) -> dict:
+        """Potential energy per effect (J) of `state` under `model`: the step's own figures when these are the state
+        and model it made (outputs at 30 Hz need not re-evaluate every energy), else evaluated."""
+        cached = self._energies
+        if cached is not None and cached[0] is state and cached[1] is model:
+            return dict(cached[2])
+        pe = model.potential_energies(state.q, state.t, state.aux)
+        self._energies = (state, model, pe)
+        return dict(pe)
+
+    def _total_energy(self) -> float:
+        return self.model.kinetic_energy(self.state.v) + sum(self.potential_energies(self.state, self.model).values())
 
     def _slide(self, h):
         from .sliding import slide
@@ -259,8 +277,12 @@ class Simulator:
         t_end = self.state.t + float(duration)
         deadline = None if budget is None else time.perf_counter() + float(budget)
         opt = self.model.options
+        if self.check_energy and self._energy is None:
+            self._energy = self._total_energy()
         while self.state.t < t_end - 1e-12 * max(1.0, abs(t_end)):
             if deadline is not None and time.perf_counter() > deadline:
+                break
+            if self.data.interrupt is not None and self.data.interrupt():
                 break
             h = min(self.h, t_end - self.state.t)
             if self.model.integrator == "symplectic_euler":         # explicit: sub-step, never blow up
@@ -278,6 +300,8 @@ class Simulator:
                 # an undriven system cannot gain energy: a jump in one step is a failure
                 if e1 - self._energy > opt.energy_jump_rtol * (abs(self._energy) + self.energy_floor):
                     info.ok, info.reason = False, f"energy jump {self._energy:.3g} -> {e1:.3g} J"
+            if info.interrupted:                  # asked to stop: the state stays, no rejection is counted
+                break
             self.last_info = info
             if not info.ok:
                 self.rejections += 1
@@ -289,6 +313,8 @@ class Simulator:
                                           f"down to dt={h:.3g} s: {info.reason}", state=self.state, info=info)
                 continue
             self.state = new
+            if info.potential_energy:
+                self._energies = (new, self.model, info.potential_energy)
             self.steps += 1
             self._streak = 0
             if self.model.sliding is not None:

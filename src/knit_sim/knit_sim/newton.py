@@ -53,6 +53,7 @@ class SolverData:
         self.H = None                # the PSD Hessian it was built from (refactor on an h_e change, no reassembly)
         self._mass_kkt = None
         self.stable_dt = None        # explicit stability limit (s), estimated on first use
+        self.interrupt = None        # callable: True asks the step in progress to give up between iterations
 
     def rebind(self, model) -> None:
         """Go on with `model`, a re-bound copy of this one (new constraint matrix): the stored Hessian stays valid,
@@ -185,6 +186,7 @@ class NewtonReport:
     refreshes: int = 0
     increments: list = field(default_factory=list)    # mass-weighted RMS increments (m)
     theta: float = float("nan")                        # last contraction estimate
+    interrupted: bool = False                          # given up on data.interrupt(): no verdict on the step
 
 
 def minimize(model, data: SolverData, ctx, xhat, q0, c, report: NewtonReport):
@@ -238,6 +240,9 @@ def minimize(model, data: SolverData, ctx, xhat, q0, c, report: NewtonReport):
         if prev <= opt.rtol * norm(x - q0) + atol:
             return x, parts
     while report.iterations < budget_total:
+        if data.interrupt is not None and data.interrupt():
+            report.reason, report.interrupted = "interrupted", True
+            return None, None
         if always and report.iterations > 0:
             kkt = data.refresh(ctx.h_e, x, ctx)
         dx = kkt.solve(r)

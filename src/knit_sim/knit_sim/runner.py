@@ -61,15 +61,18 @@ class SimRunner:
         """Build a model for a new rest state; returns how many control points kept their state (those whose rest
         position is unchanged: an edit keeps the unchanged part of the fabric moving). On error the previous model
         and state stay (the exception propagates)."""
-        rest = RestInput.from_fields(fields)
-        model, meta = build_model(rest, self.scene)
+        # From here on the old simulator takes no new step, a step in progress gives up at its next Newton
+        # iteration (the build need not share the CPU with it), and nothing it makes is output: the new model
+        # starts at the snapshot's time, so time never runs backwards on the wire. A refused rest state lets the
+        # old simulator go on.
         with self.lock:
-            # From the snapshot on, the old simulator takes no new step and what a step in progress makes is not
-            # output: the new model starts at the snapshot's time, so time never runs backwards on the wire.
-            old, old_rest = self.sim, self.rest
-            now = old.state if old is not None else None
             self.loading += 1
         try:
+            rest = RestInput.from_fields(fields)
+            model, meta = build_model(rest, self.scene)
+            with self.lock:
+                old, old_rest = self.sim, self.rest
+                now = old.state if old is not None else None
             return self._load(rest, model, meta, old, old_rest, now)
         finally:
             with self.lock:
@@ -106,7 +109,7 @@ class SimRunner:
             from .relax import fabric_shape, relax
             state, relaxed = relax(model, state, dt=meta["dt"], **self.scene.relax)
             relaxed.shape = {"as_knitted": fabric_shape(rest, rest.points), "relaxed": fabric_shape(rest, state.q)}
-        sim = Simulator(model, state, dt=meta["dt"])
+        sim = self._simulator(model, state, meta["dt"])
         with self.lock:
             self.model, self.rest, self.relax_report = model, rest, relaxed or self.relax_report
             self.sim = sim
@@ -127,10 +130,15 @@ class SimRunner:
             prev_q[fresh], prev_v[fresh] = q[fresh] - step, prev_v[new_idx][nn]
         return {"prev_q": prev_q, "prev_v": prev_v, "prev_dt": old.prev_dt}
 
+    def _simulator(self, model, state, dt) -> Simulator:
+        sim = Simulator(model, state, dt=dt)
+        sim.data.interrupt = lambda: self.loading > 0 or sim is not self.sim   # superseded or about to be
+        return sim
+
     def reset(self):
         with self.lock:
             if self.model is not None:
-                self.sim = Simulator(self.model, self.model.initial_state(), dt=self.sim.dt)
+                self.sim = self._simulator(self.model, self.model.initial_state(), self.sim.dt)
                 self.failed, self._debt = "", 0.0
                 self._reset_window()
 
@@ -223,7 +231,7 @@ class SimRunner:
         phases = list(SolverData.PHASES)
         steps = max(w["steps"], 1)
         timers = {n: (s.timers.get(n, 0.0) - w["timers"].get(n, 0.0)) / steps for n in names + phases}
-        pot = m.potential_energies(st.q, st.t, st.aux)
+        pot = s.potential_energies(st, m)
         out = {
             "sim_time": st.t, "dt": s.h, "integrator": m.integrator, "steps": s.steps,
             "rejected_steps": s.rejections, "constraint_residual": m.constraint_residual(st.q, st.t),

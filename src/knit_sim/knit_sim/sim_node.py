@@ -91,12 +91,14 @@ class SimNode(Node):
         if self._closing or not self.context.ok():
             return None
         with self.live.lock:  # both threads publish: one snapshot at a time, in the order the states were made
+            runner = self.live.runner
+            snap = messages.snapshot(runner)
             try:  # a non-finite value never reaches the wire
-                state, clock, diag = messages.outputs(self.live.runner)
+                self.pub_state.publish(messages.yarn_state(runner, snap))
+                self.pub_clock.publish(messages.clock(snap))
+                diag = messages.diagnostics(runner, snap)    # after the state: it need not wait for the energies
             except ValueError as exc:
                 return self.status.error("non_finite_state", str(exc), generation=self.live.generation)
-            self.pub_state.publish(state)
-            self.pub_clock.publish(clock)
             self.pub_diag.publish(diag)
 
     def close(self):  # stop kicking, then wait for the tick in progress (it publishes nothing now)

@@ -107,6 +107,37 @@ def test_an_effect_left_out_is_never_built_nor_called(monkeypatch):
     assert d["effect_time"][1] > 0 and d["steps"] >= 5  # adaptive steps may be smaller than dt
 
 
+@pytest.mark.parametrize("slides", [False, True])
+def test_diagnostics_report_the_energies_of_the_published_state(slides):
+    """Outputs reuse the energies the step evaluated (not re-evaluated 30 times a second): they must be the
+    energies of the state and binding set published, also after a slide re-binds the model."""
+    from knit_sim.scene import load_scene
+    if slides:   # frictionless, so that loops slide at once
+        text = open(load_scene("tensile_jersey_wale").source).read().replace("friction: 0.3", "friction: 0.0")
+        scene = parse_scene(text)
+    else:
+        scene = load_scene("hanging_swatch")
+    runner = SimRunner(scene)
+    runner.load_rest(fields("gggggg\n" * 6, **scene.geometry))
+
+    def check():
+        st, m = runner.sim.state, runner.sim.model
+        d = runner.diagnostics(st, m)
+        fresh = m.potential_energies(st.q, st.t, st.aux)
+        names = [e.name for e in m.effects]
+        assert d["effect_names"][:len(names)] == names
+        np.testing.assert_allclose(d["effect_energy"][:len(names)], [fresh[n] for n in names], rtol=1e-9,
+                                   atol=1e-12 * max(abs(v) for v in fresh.values()))
+        return fresh
+    check()                                             # the state the simulator started from
+    energies = []
+    for _ in range(10):
+        runner.advance(0.4)
+        energies.append(check())
+    assert any(abs(e["stretching"] - energies[0]["stretching"]) > 0 for e in energies[1:])   # it moved
+    assert (runner.sim.counters["rebinds"] > 0) == slides
+
+
 @pytest.mark.parametrize("mode", ["per_row", "continuous"])
 def test_edit_keeps_the_state_of_the_unchanged_fabric(mode):
     scene = parse_scene(TINY.replace("top_row", "bottom_row").replace("duration: 0.05", "duration: 0"))
@@ -253,6 +284,76 @@ def test_a_new_rest_state_does_not_wait_for_a_step_in_progress_and_supersedes_it
     ticks = [live.tick() for _ in range(100) if runner.sim.state.t == 0]
     assert all(t is not None for t in ticks) and runner.sim.state.t > 0 and not runner.failed
     assert not [v for vs in ticks for v in vs if v.level == "error"]
+
+
+def test_an_interrupted_step_gives_up_between_newton_iterations_and_counts_no_rejection():
+    from knit_sim.integrators import Simulator
+
+    scene = parse_scene(TINY)
+    model, meta = build_model(RestInput.from_fields(fields("gggg\ngggg\n")), scene)
+    ref = Simulator(model, dt=meta["dt"])
+    ref.advance(0.03)
+    sim = Simulator(model, dt=meta["dt"])
+    asked = []
+    sim.data.interrupt = lambda: asked.append(1) or len(asked) > 3    # gives up inside the first step
+    sim.advance(0.03)
+    assert sim.state.t == 0 and sim.steps == 0 and sim.rejections == 0 and sim.h == sim.dt
+    assert sim.data.counters["newton_iterations"] >= 1                # it was inside Newton when asked
+    sim.data.interrupt = None
+    sim.advance(0.03)                                                  # and goes on as if never asked
+    assert sim.state.t == pytest.approx(0.03) and sim.rejections == ref.rejections
+    # the same motion to Newton's tolerance (the resumed step starts from the factor the interrupted one left)
+    moved = np.abs(ref.state.q - model.initial_state().q).max()
+    assert moved > 1e-5 and np.abs(sim.state.q - ref.state.q).max() < 1e-2 * moved
+
+
+def test_a_rest_state_that_arrives_during_a_step_makes_it_give_up_and_a_refused_one_lets_it_go_on(
+        tmp_path, monkeypatch):
+    """The build of a new model does not share the CPU with the old model's step: the step gives up at its next
+    Newton iteration. The tick here would otherwise run for its whole output period (100 s)."""
+    import threading
+
+    import knit_sim.runner as runner_mod
+    from knit_sim.integrators import Simulator
+
+    scene = tmp_path / "slow_output.yaml"
+    scene.write_text(TINY.replace("duration: 0.05", "duration: 1000").replace("output_rate: 20", "output_rate: 0.01"))
+    live = LiveSim(real_time_factor=0.0)
+    live.set_scene(str(scene))
+    live.load_rest(dict(fields("gggg\ngggg\n"), generation=1))
+    old_sim = live.runner.sim
+    stepping, building, release = threading.Event(), threading.Event(), threading.Event()
+    real_advance, real_build = Simulator.advance, runner_mod.build_model
+
+    def advance(self, duration, budget=None):
+        stepping.set()
+        return real_advance(self, duration, budget)
+
+    def build(*a, **kw):
+        building.set()
+        assert release.wait(60), "test never released the build"
+        return real_build(*a, **kw)
+    monkeypatch.setattr(Simulator, "advance", advance)
+    monkeypatch.setattr(runner_mod, "build_model", build)
+    ticker = threading.Thread(target=live.tick)
+    ticker.start()
+    assert stepping.wait(30)
+    loader = threading.Thread(target=lambda: live.load_rest(dict(fields("ggggg\nggggg\n"), generation=2)))
+    loader.start()
+    assert building.wait(30)
+    ticker.join(30)
+    assert not ticker.is_alive() and not release.is_set()      # the tick gave up while the build was held
+    assert old_sim.rejections == 0
+    release.set()
+    loader.join(30)
+    assert not loader.is_alive() and live.generation == 2 and live.runner.sim is not old_sim
+    new_sim = live.runner.sim
+    assert not new_sim.data.interrupt()
+    monkeypatch.setattr(runner_mod, "build_model", real_build)
+    bad = fields("gg\ngg\n")
+    bad["yarns"]["points"] = bad["yarns"]["points"][:-1]
+    assert live.load_rest(bad).level == "error" and live.runner.sim is new_sim
+    assert not new_sim.data.interrupt()                          # a refused rest state lets the current one go on
 
 
 def test_while_a_new_model_is_built_the_old_one_neither_steps_nor_outputs_so_time_never_runs_backwards(

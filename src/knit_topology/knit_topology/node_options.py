@@ -14,7 +14,7 @@ MAX_WARNINGS = 20   # warnings listed in one report (each already counts its rep
 # the node's own parameters besides: its source and how often the file is polled
 NODE_PARAMETERS = {"pattern_file": "",    # watched; a save republishes
                    "tying": "jersey20",   # named tying used when no file is given
-                   "poll_period": 0.02}   # s; file changes are seen within this period
+                   "poll_period": 0.02}   # s; the fallback poll (on Linux inotify sees a save at once)
 
 
 def declare(node) -> None:

@@ -17,7 +17,7 @@ from knit_ros.node import StatusReporter, run
 from knit_ros.qos import LATCHED, PATTERN_TEXT, TOPOLOGY, leased
 
 from . import convert, load_file, load_named, named_text, node_options, parse
-from .live import FileWatch, PatternSource, reply
+from .live import FileEvents, FileWatch, PatternSource, reply
 
 
 class PatternNode(Node):
@@ -34,7 +34,9 @@ class PatternNode(Node):
         self.create_service(LoadPattern, "~/load_pattern", self._on_service)
         path = self.get_parameter("pattern_file").value
         self.watch = FileWatch(path) if path else None
+        self.events = None
         if self.watch:
+            self.events = FileEvents(path, self._poll)   # a save is seen at once; the poll is the fallback
             self.create_timer(float(self.get_parameter("poll_period").value), self._poll)
             self._poll()
         else:
@@ -99,6 +101,8 @@ class PatternNode(Node):
             self.status.warn(code, text, source=source, line=line, column=column, generation=msg.generation)
 
     def close(self):
+        if self.events is not None:
+            self.events.close()
         self.worker.close()
 
 
