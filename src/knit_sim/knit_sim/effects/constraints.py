@@ -171,7 +171,9 @@ def admissible(model, q: np.ndarray, free: np.ndarray, t: float, project) -> np.
         return q
     c = model.constraint_target(t)
     r = c - model.G @ q
-    Gf = model.G[:, np.flatnonzero(free)]
+    Gf = model.G[:, np.flatnonzero(free)].tocsr()
+    rows = np.flatnonzero(np.diff(Gf.indptr))          # only the rows a free point is in: the others it cannot
+    Gf, r = Gf[rows], r[rows]                          # change (an edit's new row: a few hundred of thousands)
     q = q.copy()
     for axis in range(3):
         q[free, axis] += lsqr(Gf, r[:, axis], atol=1e-14, btol=1e-14, iter_lim=10 * Gf.shape[1])[0]
