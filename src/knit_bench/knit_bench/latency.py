@@ -2,7 +2,9 @@
 pattern, through the live graph (pattern, rest_state and sim nodes as their own processes, `knit up --only`),
 as a distribution over repeated edits. `--spacing` waits that long after each edit's first yarn state before
 saving the next: 0 saves it at once, so it lands on the previous model's first factorization; a few seconds
-gives the case of a designer editing a fabric that is already streaming.
+gives the case of a designer editing a fabric that is already streaming. Each message's DDS source timestamp (when
+its node published it) splits the figure by node: pattern, rest_state and sim, each from its input's publication
+to its output's (transport to the next node included).
 
 Baseline in the same run: the same work in process, per edit -- parse, rest state, model build, first yarn state
 message, first step -- so the graph's figures are also given as ratios to the libraries' own time.
@@ -23,6 +25,7 @@ from . import common
 from .common import fmt
 
 STAGES = ("topology", "rest_state", "yarn_state")
+PUBLISHED = tuple(f"{s} published" for s in STAGES)   # by its node: the hops between them are each node's time
 
 
 IN_PROCESS = ("topology", "rest state", "model build", "first yarn state", "first step")
@@ -62,18 +65,23 @@ def graph(scene_path, pattern, texts, timeout, progress, spacings=(0.0,)):
     proc = subprocess.Popen([sys.executable, "-m", "knit_cli", "up", scene_path, "--only", "pattern,rest_state,sim"],
                             stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT)
     probe = Probe("knit_bench_latency")
-    out = {sp: {s: [] for s in STAGES} for sp in spacings}
+    out = {sp: {s: [] for s in STAGES + PUBLISHED} for sp in spacings}
     try:
         probe.subscribe(Topology, TOPOLOGY, LATCHED)
         probe.subscribe(RestState, REST_STATE, LATCHED)
         probe.subscribe(YarnState, YARN_STATE, STREAM)
         probe.wait_for(lambda: probe.messages(YARN_STATE) and probe.messages(REST_STATE) and
                        probe.messages(TOPOLOGY), timeout, "first topology, rest state and yarn state")
-        arrival = {}
+        arrival, published = {}, {}
         types = {TOPOLOGY: Topology, REST_STATE: RestState, YARN_STATE: YarnState}
-        for topic in (TOPOLOGY, REST_STATE, YARN_STATE):   # arrival time of the first message of each generation
-            probe.node.create_subscription(types[topic], topic,
-                                           lambda m, t=topic: arrival.setdefault((t, gen(t, m)), time.perf_counter()),
+
+        def first(topic, m, info):   # arrival, and the publisher's DDS source timestamp (ns, wall clock), of the
+            key = (topic, gen(topic, m))                       # first message of each generation
+            if key not in arrival:
+                published[key] = info["source_timestamp"]
+                arrival[key] = time.perf_counter()
+        for topic in (TOPOLOGY, REST_STATE, YARN_STATE):
+            probe.node.create_subscription(types[topic], topic, lambda m, info, t=topic: first(t, m, info),
                                            LATCHED if topic != YARN_STATE else STREAM)
         edits = [sp for sp in spacings for _ in range(1, len(texts))]
         for i, spacing in enumerate(edits):
@@ -84,14 +92,16 @@ def graph(scene_path, pattern, texts, timeout, progress, spacings=(0.0,)):
             tmp = pattern + ".tmp"
             with open(tmp, "w") as f:
                 f.write(text)
-            t_save = time.perf_counter()
+            t_save, t_save_ns = time.perf_counter(), time.time_ns()
             os.replace(tmp, pattern)               # atomic save, as editors do
             probe.wait_for(lambda: (YARN_STATE, g_rest) in arrival, timeout, f"yarn state of edit {i + 1}")
-            stages["topology"].append(arrival[(TOPOLOGY, g_topo)] - t_save)
-            stages["rest_state"].append(arrival[(REST_STATE, g_rest)] - t_save)
-            stages["yarn_state"].append(arrival[(YARN_STATE, g_rest)] - t_save)
+            keys = {"topology": (TOPOLOGY, g_topo), "rest_state": (REST_STATE, g_rest),
+                    "yarn_state": (YARN_STATE, g_rest)}
+            for s in STAGES:
+                stages[s].append(arrival[keys[s]] - t_save)
+                stages[f"{s} published"].append((published[keys[s]] - t_save_ns) * 1e-9)
             progress(f"spacing {spacing:g} s, edit {len(stages['yarn_state'])}/{len(texts) - 1}: "
-                     + ", ".join(f"{s} {v[-1] * 1e3:.0f} ms" for s, v in stages.items()))
+                     + ", ".join(f"{s} {stages[s][-1] * 1e3:.0f} ms" for s in STAGES))
             time.sleep(spacing)                    # the sim streams the new fabric meanwhile
     finally:
         probe.close()
@@ -174,6 +184,13 @@ def run(args, argv) -> int:
                 fmt(1e3 * v.max()), fmt(np.median(v) / baseline))
     rows = [row(f"spacing {spacing:g} s: save → first new {s}", stages[s])
             for spacing, stages in by_spacing.items() for s in STAGES]
+    for spacing, stages in by_spacing.items():     # each node's share: from its input's publication to its output's
+        pub = {s: np.asarray(stages[f"{s} published"]) for s in STAGES}
+        rows += [row(f"spacing {spacing:g} s: pattern node (save → topology published)", pub["topology"]),
+                 row(f"spacing {spacing:g} s: rest_state node (topology → rest state published)",
+                     pub["rest_state"] - pub["topology"]),
+                 row(f"spacing {spacing:g} s: sim node (rest state → first yarn state published)",
+                     pub["yarn_state"] - pub["rest_state"])]
     rows += [row(f"in process: {n}", inproc[:, i]) for i, n in enumerate(names)]
     rep.section(f"## {edits} edits of a {size}x{size} jersey (hanging_swatch settings)\n\n"
                 f"Baseline: in-process parse + rest state + model build + first yarn state message + first step "
