@@ -440,7 +440,7 @@ _BINDING_FIELDS = ("row_offsets", "point_index", "weight", "constraint_pull", "c
 def to_fields(rest: RestState) -> dict:
     """Message fields of knit_interfaces/RestState (without header/generation stamps): numpy arrays (float64,
     int64; copies, flattened row-major), nested dicts for ``yarns`` (YarnArray) and ``bindings`` (Bindings). Not
-    lists: a 20x20 jersey's 30,000 numbers cost 7 ms as Python lists, there and back."""
+    lists: a 20x20 jersey's 30,000 numbers cost about 8 ms as Python lists, there and back."""
     def f(x):
         return np.asarray(x).astype(np.float64).reshape(-1)
 
