@@ -118,3 +118,25 @@ def test_load_pattern_service(child_env):
     finally:
         probe.close()
         stop_node(node)
+
+
+def test_a_save_is_seen_without_waiting_for_the_poll(tmp_path, child_env):
+    """inotify wakes the node on an editor's save: with the fallback poll set to a minute, the edit still comes
+    out within the wait below."""
+    pattern = tmp_path / "swatch.knit"
+    pattern.write_text(JERSEY_4x3)
+    node = start_node("knit_topology.pattern_node", "-p", f"pattern_file:={pattern}", "-p", "poll_period:=60.0",
+                      env=child_env())
+    probe = Probe()
+    try:
+        probe.subscribe(Topology, TOPOLOGY, LATCHED)
+        probe.wait_for(lambda: _topologies(probe), 30, "first topology")
+        _write(pattern, JERSEY_6x2)                                   # atomic save
+        probe.wait_for(lambda: [m for m in _topologies(probe) if m.generation == 2], 20, "atomic save")
+        pattern.write_text(JERSEY_4x3)                                # in-place save
+        third = probe.wait_for(lambda: [m for m in _topologies(probe) if m.generation == 3], 20, "in-place save")[-1]
+        assert third.needle_count == 4
+    finally:
+        probe.close()
+        out = stop_node(node)
+    assert node.returncode == 0, out

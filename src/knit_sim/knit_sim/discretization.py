@@ -77,8 +77,7 @@ class SegmentQuadrature:
         op = self._ops.get(id(W))
         if op is None:
             S, G, _ = W.shape
-            # four entries per row, laid out directly (no COO sort); a repeated column (a clamped yarn end)
-            # stays as two entries, which every product sums
+            # four entries per row (a segment's control points), laid out directly: no COO sort
             cols = np.broadcast_to(self.seg_idx[:, None, :], W.shape).reshape(-1)
             B = sp.csr_matrix((W.reshape(-1), cols, np.arange(0, 4 * S * G + 1, 4)), shape=(S * G, self._n_points))
             op = self._ops[id(W)] = (B, B.T.tocsr(), W)      # W kept: its id stays valid

@@ -282,7 +282,7 @@ class Simulator:
         while self.state.t < t_end - 1e-12 * max(1.0, abs(t_end)):
             if deadline is not None and time.perf_counter() > deadline:
                 break
-            if self.data.interrupt is not None and self.data.interrupt():
+            if self.data.interrupted():
                 break
             h = min(self.h, t_end - self.state.t)
             if self.model.integrator == "symplectic_euler":         # explicit: sub-step, never blow up

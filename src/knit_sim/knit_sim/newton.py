@@ -55,6 +55,9 @@ class SolverData:
         self.stable_dt = None        # explicit stability limit (s), estimated on first use
         self.interrupt = None        # callable: True asks the step in progress to give up between iterations
 
+    def interrupted(self) -> bool:
+        return self.interrupt is not None and bool(self.interrupt())
+
     def rebind(self, model) -> None:
         """Go on with `model`, a re-bound copy of this one (new constraint matrix): the stored Hessian stays valid,
         the factorizations do not."""
@@ -240,7 +243,7 @@ def minimize(model, data: SolverData, ctx, xhat, q0, c, report: NewtonReport):
         if prev <= opt.rtol * norm(x - q0) + atol:
             return x, parts
     while report.iterations < budget_total:
-        if data.interrupt is not None and data.interrupt():
+        if data.interrupted():
             report.reason, report.interrupted = "interrupted", True
             return None, None
         if always and report.iterations > 0:

@@ -53,7 +53,7 @@ class SimRunner:
         self.lag = 0.0            # sim time dropped because the sim could not keep up (s)
         self._gg: dict = {}       # G G^T factor of the current model (reaction forces)
         self._window = {"sim": 0.0, "wall": 0.0, "steps": 0, "timers": {}}
-        self.loading = 0          # load_rest calls between their snapshot of the old state and the swap
+        self.loading = 0          # load_rest calls between a rest state's arrival and its model's swap
         self.relax_report = None  # knit_sim.relax.RelaxReport of the last model that started relaxed
 
     # -- model lifecycle ---------------------------------------------------------------------------------------
