@@ -28,9 +28,9 @@ def test_a_save_wakes_the_callback_and_other_files_in_the_directory_do_not(tmp_p
     finally:
         events.close()
     n = len(calls)
+    woken.clear()
     path.write_text("eeee\n")
-    assert not woken.wait(0.2) or len(calls) == n                # closed: no more calls
-    assert len(calls) == n
+    assert not woken.wait(0.5) and len(calls) == n               # closed: no more calls
 
 
 def test_a_callback_that_raises_does_not_stop_the_events(tmp_path):
