@@ -11,7 +11,7 @@ written to. Methods:
   h_e = h (1+omega) / (1+2 omega), xhat = alpha + h_e (same combination of v0, v_-1): a step-size change needs
   no restart). BDF2's first step (and the first after an edit without history) starts from the exact history
   (q0, v = 0) when the state is at rest and unloaded (a fresh start), so it uses the factor it keeps using; else it
-  is one implicit Euler step: a history extrapolated with the acceleration a0 is exact to O(h^3) but a0 of a pinned,
+  is implicit Euler (through the Simulator's start ladder, see Simulator): a history extrapolated with the acceleration a0 is exact to O(h^3) but a0 of a pinned,
   stiff yarn in a state that was not reached by stepping (an edit, a reset) is dominated by its stiffest, lightest
   modes and ruins the predictor; one extra factorization per such start is the price.
 Constraints are enforced at the position level in every step (linear: exact), so there is no drift to control.
@@ -19,6 +19,7 @@ After each accepted step the stateful effects (the bending frame) advance their 
 """
 from __future__ import annotations
 
+import dataclasses
 import time
 import weakref
 from dataclasses import dataclass, field
@@ -91,6 +92,15 @@ def stable_dt(model: Model, data: SolverData) -> float:
     return data.stable_dt
 
 
+def at_rest_unloaded(model: Model, state: State, aux: Optional[dict] = None) -> bool:
+    """True when nothing moves and the net force is round-off, not a load (one force evaluation): a fresh start,
+    e.g. the gravity ramp beginning at 0."""
+    if np.any(state.v):
+        return False
+    F0 = model.evaluate(state.q, StepContext.explicit(state.t, state.v, model.aux_of(state) if aux is None else aux))[1]
+    return bool(np.abs(F0).max() <= 1e-9 * 9.81 * model.mass.total)
+
+
 def _symplectic_euler(model: Model, data: SolverData, state: State, h: float, aux: dict):
     limit = stable_dt(model, data)
     if h > limit:
@@ -117,8 +127,7 @@ def _implicit(model: Model, data: SolverData, state: State, h: float, method: st
     c = model.constraint_target(t0 + h)
     qm = vm = hm = None
     if method == "bdf2" and (state.prev_q is None or state.prev_dt is None):
-        F0 = model.evaluate(q0, StepContext.explicit(t0, state.v, aux))[1]
-        if not np.any(state.v) and np.abs(F0).max() <= 1e-9 * 9.81 * model.mass.total:   # round-off, not a load
+        if at_rest_unloaded(model, state, aux):
             # at rest and unloaded (a fresh start: the gravity ramp begins at 0): the history (q0, 0) is exact, and
             # BDF2 starts at once with the factor it keeps using
             qm, vm, hm = q0, state.v, h
@@ -144,7 +153,10 @@ def _implicit(model: Model, data: SolverData, state: State, h: float, method: st
         xhat, t_eval = q0 + h * v0, t0 + h
     ctx = StepContext.implicit_step(t_eval, alpha, h_e, aux)
     rep = NewtonReport()
-    x, parts = minimize(model, data, ctx, xhat, q0, c, rep)
+    # implicit midpoint conserves energy along its own solution branch only: a restart from q0 can land Newton on
+    # another stationary point of its Phi (measured: a stiff yarn swinging at dt 0.05 s gained 1.6x its weight
+    # scale of energy in 1 s, where without it the step fails and is halved)
+    x, parts = minimize(model, data, ctx, xhat, q0, c, rep, restart=method != "implicit_midpoint")
     info.newton_iterations, info.line_search_cuts = rep.iterations, rep.line_search_cuts
     info.jacobian_refreshes, info.increments = rep.refreshes, rep.increments
     info.interrupted = rep.interrupted
@@ -206,6 +218,7 @@ def step(model: Model, state: State, dt: float, data: Optional[SolverData] = Non
 
 
 MAX_SUBSTEPS = 10_000   # explicit sub-steps per nominal step before the explicit integrator is refused
+START_FRACTION = 8      # an implicit start that meets a load takes dt / this, then grows 2x per step
 
 
 class Simulator:
@@ -213,7 +226,11 @@ class Simulator:
     state, or an energy jump above options.energy_jump_rtol) is retried with dt/2; after options.max_rejections
     consecutive rejections, or below options.dt_min, SimulationError is raised carrying the last good state (a
     step that cannot succeed ends in seconds, not in a minute-long halving). After a success the step grows back
-    by 2x up to the nominal dt. `advance(..., budget=s)` returns after about s wall seconds even if the duration is
+    by 2x up to the nominal dt. A start that is not at rest and unloaded (a load switched on at t = 0, a state
+    carried over an edit) takes dt / START_FRACTION and grows back 2x per step, with BDF2 as implicit Euler until it
+    is back at dt: the first step meets the jump (measured on a 10x10 swatch pulled at t = 0, BDF2 at dt 0.05 s: the
+    largest RMS error over the frames fell from 9.3e-3 to 3.9e-4 of the displacement, at the reference's own
+    uncertainty). `advance(..., budget=s)` returns after about s wall seconds even if the duration is
     not reached (bounded work per call: the sim node's tick); it also returns, leaving the state as it is, as soon as
     `data.interrupt()` is true (checked before each step and between Newton iterations)."""
 
@@ -242,6 +259,9 @@ class Simulator:
         self.last_rejection = ""          # why the last rejected step failed (diagnostics)
         self._streak = 0                  # consecutive rejections
         self._slide_cache: dict = {}      # G G^T factor of the current binding set (sliding)
+        self._started = False             # the first step's size has been chosen
+        self._ladder = False              # in the start ladder (dt / START_FRACTION growing back to dt)
+        self.start_steps = 0              # accepted steps the start ladder took below dt (in self.steps)
 
     def potential_energies(self, state: State, model: Model) -> dict:
         """Potential energy per effect (J) of `state` under `model`: the step's own figures when these are the state
@@ -279,6 +299,12 @@ class Simulator:
         opt = self.model.options
         if self.check_energy and self._energy is None:
             self._energy = self._total_energy()
+        if not self._started:
+            self._started = True
+            if (self.model.integrator != "symplectic_euler" and self.state.prev_q is None
+                    and not at_rest_unloaded(self.model, self.state)):
+                self.h = min(self.h, self.dt / START_FRACTION)
+                self._ladder = True
         while self.state.t < t_end - 1e-12 * max(1.0, abs(t_end)):
             if deadline is not None and time.perf_counter() > deadline:
                 break
@@ -312,6 +338,14 @@ class Simulator:
                     raise SimulationError(f"step failed at t={self.state.t:.6g} s after {self._streak} rejections, "
                                           f"down to dt={h:.3g} s: {info.reason}", state=self.state, info=info)
                 continue
+            if self._ladder:
+                if self.h < self.dt:
+                    # BDF2 goes on with implicit Euler through the ladder: extrapolating the velocities of the
+                    # transient that made the ladder necessary ruins its predictor
+                    new = dataclasses.replace(new, prev_q=None, prev_v=None, prev_dt=None)
+                    self.start_steps += 1
+                else:
+                    self._ladder = False
             self.state = new
             if info.potential_energy:
                 self._energies = (new, self.model, info.potential_energy)

@@ -45,7 +45,8 @@ class IntegratorOptions:
       mass-weighted RMS over the yarn: relative to how far the step moves, so a 10 um sag and a 10 cm sag are judged
       alike;
     - line search: backtracking Armijo on the step's incremental potential (round-off-safe differences);
-    - fallback order: refresh the Jacobian at the current iterate; then reject the step (Simulator halves dt)."""
+    - fallback order: restart from the better of the predictor and the step's start when the first iteration
+      mispredicts; refresh the Jacobian at the current iterate; then reject the step (Simulator halves dt)."""
 
     rtol: float = 1e-3               # relative Newton tolerance (of the step's displacement), at most RTOL_MAX
     atol: float = 1e-12              # m, absolute floor of the Newton test (round-off level of the positions)

@@ -69,8 +69,9 @@ def assert_stable(sim, T, dt, max_rejections=None, energy_gain=None):
     max_rejections = REJECTION_BUDGET * n if max_rejections is None else max_rejections
     assert sim.state.t == pytest.approx(T, abs=1e-9 * max(1.0, T))
     assert sim.rejections <= max_rejections, f"{sim.rejections} rejected steps ({sim.last_rejection})"
-    if sim.rejections == 0:
-        assert sim.steps == n, f"steps {sim.steps} != T/dt = {n}"
+    if sim.rejections == 0:                                # a loaded start's ladder: dt/8, dt/4, dt/2, then dt
+        assert sim.start_steps <= 3 and sim.steps == n + sim.start_steps, \
+            f"steps {sim.steps} != T/dt + start steps = {n} + {sim.start_steps}"
     else:
         assert sim.steps >= n
     if sim.rejections == 0:
@@ -360,6 +361,66 @@ def test_sudden_large_pull_stays_bounded(integrator):
     assert_stable(sim, T, dt)
     assert 0.5 * e * L < worst[0] < 2.0 * e * L
     assert sim.state.q[n - 2, 0] - L == pytest.approx(e * L, rel=0.05)     # settled on the static stretch
+
+
+def _pulled_swatch(integrator, n=10):
+    """The hanging swatch (n x n) with 0.01 N on each control point of its bottom course from t = 0: the case of
+    `knit bench accuracy` whose second step BDF2 rejected three times (88 factorizations)."""
+    import knit_geometry as kg
+    import knit_topology as kt
+    from knit_sim.runner import SimRunner
+    from knit_sim.scene import EffectSpec, load_scene
+    scene = load_scene("hanging_swatch")
+    load = EffectSpec("load", {"select": "bottom_row", "force": [0.0, -0.01, 0.0]})
+    scene = dataclasses.replace(scene, integrator={**scene.integrator, "name": integrator},
+                                effects=(*scene.effects, load))
+    r = SimRunner(scene)
+    r.load_rest(kg.to_fields(kg.build_rest_state(kt.parse(("g" * n + "\n") * n), kg.GeometryParams(**scene.geometry))))
+    return r
+
+
+def _record_steps(monkeypatch):
+    import knit_sim.integrators as integrators
+    taken, inner = [], integrators.step
+
+    def recorded(model, state, dt, data=None, check_energy=True):
+        new, info = inner(model, state, dt, data, check_energy)
+        taken.append((dt, info.method, info.ok))
+        return new, info
+    monkeypatch.setattr(integrators, "step", recorded)
+    return taken
+
+
+@pytest.mark.parametrize("integrator", ["implicit_euler", "bdf2"])
+def test_a_load_switched_on_at_the_start_is_met_by_a_ladder_of_short_steps(integrator, monkeypatch):
+    """dt/8, dt/4, dt/2, then dt: the first step meets the jump; BDF2 is implicit Euler until it is back at dt
+    (extrapolating the transient would ruin its predictor); no step is rejected."""
+    taken = _record_steps(monkeypatch)
+    r = _pulled_swatch(integrator)
+    dt = r.sim.dt
+    r.advance(4 * dt)
+    assert r.sim.rejections == 0 and r.sim.start_steps == 3 and r.sim.steps == 4 + 3
+    assert [h / dt for h, _, _ in taken[:5]] == pytest.approx([1 / 8, 1 / 4, 1 / 2, 1, 1])
+    if integrator == "bdf2":
+        assert [m for _, m, _ in taken[:5]] == ["bdf2(start: implicit_euler)"] * 4 + ["bdf2"]
+
+
+def test_an_unloaded_start_at_rest_takes_no_ladder(monkeypatch):
+    taken = _record_steps(monkeypatch)
+    r, _, _ = _scene_runner(("g" * 6 + "\n") * 6)
+    r.advance(3 * r.sim.dt)
+    assert r.sim.start_steps == 0 and [h for h, _, _ in taken] == pytest.approx([r.sim.dt] * 3)
+
+
+def test_newton_starts_again_when_its_first_step_mispredicts(monkeypatch):
+    """Without the ladder, BDF2's second step extrapolates the pull's first-step velocity past where the swatch
+    stopped, and the reused factor predicts a descent where Phi rises: Newton restarts (fallback 0) instead of
+    failing, so no step is rejected."""
+    import knit_sim.integrators as integrators
+    monkeypatch.setattr(integrators, "START_FRACTION", 1)
+    r = _pulled_swatch("bdf2")
+    r.advance(3 * r.sim.dt)
+    assert r.sim.steps == 3 and r.sim.rejections == 0
 
 
 # ---------------------------------------------------------------------------------------------- live edits ---

@@ -296,8 +296,10 @@ def test_an_interrupted_step_gives_up_between_newton_iterations_and_counts_no_re
     sim = Simulator(model, dt=meta["dt"])
     asked = []
     sim.data.interrupt = lambda: asked.append(1) or len(asked) > 3    # gives up inside the first step
+    first = Simulator(model, dt=meta["dt"])
+    first.advance(0.0)                                                 # chooses its first step, takes none
     sim.advance(0.03)
-    assert sim.state.t == 0 and sim.steps == 0 and sim.rejections == 0 and sim.h == sim.dt
+    assert sim.state.t == 0 and sim.steps == 0 and sim.rejections == 0 and sim.h == first.h
     assert sim.data.counters["newton_iterations"] >= 1                # it was inside Newton when asked
     sim.data.interrupt = None
     sim.advance(0.03)                                                  # and goes on as if never asked
