@@ -82,6 +82,33 @@ def test_bending_gradient_with_a_carried_frame_and_exact_hessian_at_rest(basis):
     assert np.abs(H - H.T).max() <= 1e-12 * np.abs(H).max()
 
 
+@pytest.mark.parametrize("basis", ["catmull_rom", "uniform_bspline"])
+def test_exact_bending_hessian_matches_finite_differences_away_from_rest(basis):
+    """hessian: exact is the whole second derivative with a carried frame, where Gauss-Newton's is not; its strict
+    projection (the solver's fallback 2) is Gauss-Newton's again, PSD."""
+    m, q, rng = curved_model([{"name": "bending", "hessian": "exact"}], basis)
+    gn, _, _ = curved_model(["bending"], basis)
+    b = m.effects[0]
+    aux = {"bending": b.init_aux(m.disc.rest_q + 3e-4 * rng.standard_normal(q.shape))}
+    ctx = StepContext.explicit(0.0, np.zeros_like(q), aux)
+    fd_check(m, q, ctx)
+    H_gn = gn.hessian(q, ctx).toarray()
+    H = m.hessian(q, ctx).toarray()
+    assert np.abs(H - H_gn).max() > 1e-2 * np.abs(H).max()          # the residual term is there
+    assert np.abs(m.hessian(q, ctx, psd="strict").toarray() - H_gn).max() <= 1e-12 * np.abs(H_gn).max()
+
+
+@pytest.mark.parametrize("offset", [1e-4, 1e-6, 0.0])
+def test_exact_bending_hessian_is_exact_and_bounded_through_straight_yarn(offset):
+    rest, q = _three_point_stencil(offset)
+    m = Model([Yarn(rest, 0.5, 5e-4, 1e-4)], Material(EA=50.0, EI=2e-5), [{"name": "bending", "hessian": "exact"}])
+    ctx = StepContext.explicit(0.0, np.zeros_like(q), {"bending": m.effects[0].init_aux(q)})
+    H = m.hessian(q, ctx).toarray()
+    H_fd = fd_hessian(m, q, ctx, eps=1e-9)
+    assert np.abs(H - H_fd).max() <= 1e-4 * np.abs(H).max()
+    assert np.abs(H).max() < 1e9                                      # no 1/offset growth
+
+
 def _three_point_stencil(offset, turn=0.5, h=1e-3):
     """A curved rest yarn (turning angle `turn` per segment) and the same yarn pulled straight but for `offset` m."""
     ang = turn * np.arange(7)

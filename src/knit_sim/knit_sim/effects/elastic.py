@@ -169,7 +169,7 @@ def _dot(x, y):
 
 def _cross(x, y):
     """np.cross for (..., 3) arrays, ~3x faster on the engine's (S, G, 3) arrays (no axis juggling)."""
-    out = np.empty(np.broadcast_shapes(x.shape, y.shape))
+    out = np.empty(np.broadcast_shapes(x.shape, y.shape), np.result_type(x, y))   # complex for the complex step
     x0, x1, x2, y0, y1, y2 = x[..., 0], x[..., 1], x[..., 2], y[..., 0], y[..., 1], y[..., 2]
     np.subtract(x1 * y2, x2 * y1, out=out[..., 0])
     np.subtract(x2 * y0, x0 * y2, out=out[..., 1])
@@ -207,7 +207,10 @@ class Bending(_SegmentEffect):
 
     Why not the unsigned curvature (|u| - |k|)^2: it has a cone-shaped cusp where the yarn passes through zero
     curvature (its Hessian grows as 1/offset) and is blind to the curvature plane turning (near-null modes); this form
-    has neither. Hessian: Gauss-Newton J^T J with J = d(u - k)/dq (positive semi-definite everywhere, exact at rest).
+    has neither. Hessian: Gauss-Newton J^T J with J = d(u - k)/dq (positive semi-definite everywhere, exact at rest);
+    hessian: exact adds the residual term sum r_i d^2 r_i (indefinite where the yarn is bent away from its rest
+    curvature; with stretching: {hessian: exact} Newton then converges fast through a deformed fabric, where
+    Gauss-Newton's converges linearly, and the solver's fallback 2 projects it where it gives no descent direction).
     With a straight rest shape (k = 0) this is the classic isotropic 0.5 EI |u|^2, exact for finite rotations.
 
     set (0..1, default 1): how much of the as-knitted curvature the yarn keeps as its own rest curvature, k_ref =
@@ -219,9 +222,13 @@ class Bending(_SegmentEffect):
     dissipative = False
     stateful = True            # carries (t_ref, k_ref) per Gauss point in State.aux
 
-    def __init__(self, model, scale: float = 1.0, twist_relaxation: float | None = None, set: float = 1.0):
+    def __init__(self, model, scale: float = 1.0, twist_relaxation: float | None = None, set: float = 1.0,
+                 hessian: str = "gauss_newton"):
         super().__init__(model)
         scale = nonneg(self.name, "scale", scale)
+        if hessian not in ("gauss_newton", "exact"):
+            raise ModelError(f"bending: hessian must be 'gauss_newton' or 'exact', got {hessian!r}")
+        self.exact = hessian == "exact"
         set_ = nonneg(self.name, "set", set)
         if set_ > 1.0:
             raise ModelError(f"bending: set must be in [0, 1] (the fraction of the knitted curvature kept), "
@@ -284,8 +291,8 @@ class Bending(_SegmentEffect):
     def _ab(self, q):
         return self.quad.tangent(q), self.quad.second(q)
 
-    def _residual(self, q, aux):
-        a, b = self._ab(q)
+    def _residual(self, q, aux, ab=None):
+        a, b = self._ab(q) if ab is None else ab
         A = _dot(a, a)
         sA = np.sqrt(A)
         t = a / sA[..., None]
@@ -321,9 +328,9 @@ class Bending(_SegmentEffect):
         ic = 1.0 / (1.0 + c)
         return _cross(v, t0) * ic[..., None] - t0 * (_dot(bb, v) * ic * ic)[..., None]
 
-    def jacobians(self, q, aux):
-        """J_a, J_b (S,G,3,3): d(u - k)/da and d(u - k)/db."""
-        a, b, A, sA, t, t0, v, c, bb, s, cab, iA15, r = self._residual(q, aux)
+    def jacobians(self, q, aux, ab=None):
+        """J_a, J_b (S,G,3,3): d(u - k)/da and d(u - k)/db (at the tangents ab = (a, b) when given)."""
+        a, b, A, sA, t, t0, v, c, bb, s, cab, iA15, r = self._residual(q, aux, ab)
         Ju_a = -_skew(b) * iA15[..., None, None] - 3.0 * np.einsum("sgi,sgj->sgij", cab, a) * (iA15 / A)[..., None, None]
         Ju_b = _skew(a) * iA15[..., None, None]
         S0 = _skew(t0)
@@ -332,11 +339,32 @@ class Bending(_SegmentEffect):
         Jt = (np.eye(3) - np.einsum("sgi,sgj->sgij", t, t)) / sA[..., None, None]
         return Ju_a - np.matmul(D, Jt), Ju_b
 
+    def _residual_term(self, q, aux):
+        """sum_i r_i d^2 r_i / dz dz (S,G,6,6), z = (a, b): the part of the exact Hessian Gauss-Newton leaves out
+        (zero at rest). Complex-step derivatives of the analytic Jacobian (every operation in it is analytic: no
+        abs, no norm), exact to round-off with 6 evaluations."""
+        a, b = self._ab(q)
+        r = self._residual(q, aux)[-1]
+        h = 1e-30 * (np.sqrt(_dot(a, a)) + np.sqrt(_dot(b, b)))[..., None]     # per Gauss point, in their units
+        T = np.empty(a.shape[:-1] + (6, 6))
+        for col in range(6):
+            da = np.zeros(a.shape, complex)
+            db = np.zeros(b.shape, complex)
+            (da if col < 3 else db)[..., col % 3] = 1j * h[..., 0]
+            Ja, Jb = self.jacobians(q, aux, (a + da, b + db))
+            d = np.concatenate([Ja, Jb], axis=-1).imag / h[..., None]           # d J / d z_col (S,G,3,6)
+            T[..., :, col] = np.einsum("sgik,sgi->sgk", d, r)
+        return 0.5 * (T + np.swapaxes(T, -1, -2))
+
     def hessian(self, q, ctx, psd=False):
-        Ja, Jb = self.jacobians(q, self._aux(ctx))
+        aux = self._aux(ctx)
+        Ja, Jb = self.jacobians(q, aux)
         kB = self.kB[..., None, None]
         JaT = np.swapaxes(Ja, -1, -2)
         Haa, Hab, Hbb = kB * (JaT @ Ja), kB * (JaT @ Jb), kB * (np.swapaxes(Jb, -1, -2) @ Jb)
+        if self.exact and psd != "strict":
+            T = kB * self._residual_term(q, aux)
+            Haa, Hab, Hbb = Haa + T[..., :3, :3], Hab + T[..., :3, 3:], Hbb + T[..., 3:, 3:]
         W1, W2 = self.quad.W1, self.quad.W2
         blocks = (np.einsum("sgk,sgl,sgij->sklij", W1, W1, Haa, optimize=True)
                   + np.einsum("sgk,sgl,sgij->sklij", W1, W2, Hab, optimize=True)
