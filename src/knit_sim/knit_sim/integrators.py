@@ -134,6 +134,10 @@ def _implicit(model: Model, data: SolverData, state: State, h: float, method: st
             info.method = "bdf2(start: at rest)"
         else:
             method = info.method = "bdf2(start: implicit_euler)"
+    elif method == "bdf2" and h > BDF2_MAX_RATIO * state.prev_dt:
+        # variable-step BDF2 is zero-stable only for step ratios below 1 + sqrt(2) (Grigorieff): a step that long
+        # after a short one (a frame boundary cut the last step short) is an implicit Euler step
+        method = info.method = "bdf2(step ratio: implicit_euler)"
     elif method == "bdf2":
         qm, vm, hm = state.prev_q, state.prev_v, state.prev_dt
     if method == "bdf2":
@@ -176,6 +180,9 @@ def _implicit(model: Model, data: SolverData, state: State, h: float, method: st
         # the last Newton evaluation was at q1 (with the frame transported there, as advance_aux does)
         info.potential_energy = {e.name: (0.0 if e.dissipative else parts[e.name]) for e in model.effects}
     return new, info
+
+
+BDF2_MAX_RATIO = 1.0 + np.sqrt(2.0)
 
 
 _DEFAULT_DATA: "weakref.WeakKeyDictionary[Model, SolverData]" = weakref.WeakKeyDictionary()

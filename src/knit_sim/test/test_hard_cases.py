@@ -412,6 +412,18 @@ def test_an_unloaded_start_at_rest_takes_no_ladder(monkeypatch):
     assert r.sim.start_steps == 0 and [h for h, _, _ in taken] == pytest.approx([r.sim.dt] * 3)
 
 
+def test_bdf2_takes_a_step_over_its_zero_stability_ratio_as_implicit_euler():
+    """Variable-step BDF2 is zero-stable for step ratios below 1 + sqrt(2) only: after a short step (a frame boundary
+    cut it), a step 8x longer is implicit Euler; one 2x longer is BDF2."""
+    from knit_sim import step
+    m = hanging_yarn(Material(young_modulus=1e6), "bdf2", 0.05)
+    s1, i1 = step(m, m.initial_state(), 0.002)
+    assert i1.ok and s1.prev_dt == pytest.approx(0.002)
+    for h, method in ((0.016, "bdf2(step ratio: implicit_euler)"), (0.004, "bdf2")):
+        s2, i2 = step(m, s1, h)
+        assert i2.ok and i2.method == method and s2.prev_dt == pytest.approx(h)
+
+
 def test_newton_starts_again_when_its_first_step_mispredicts(monkeypatch):
     """Without the ladder, BDF2's second step extrapolates the pull's first-step velocity past where the swatch
     stopped, and the reused factor predicts a descent where Phi rises: Newton restarts (fallback 0) instead of
