@@ -49,6 +49,16 @@ def test_frame_errors_at_the_end_and_largest_over_the_frames():
     assert all(np.isnan(frame_errors(None, ref, rest)))   # a run that did not finish measures nothing
 
 
+def test_a_jersey_reference_that_fails_is_reported_not_a_crash(tmp_path, monkeypatch):
+    import argparse
+    from knit_bench import accuracy
+    monkeypatch.setattr(accuracy, "jersey_run", lambda *a, **k: (None, None, float("nan"), 0, 0, 0.0, "TypeError: x"))
+    args = argparse.Namespace(quick=True, out=str(tmp_path), budget=None, sizes="3", skip_analytic=True,
+                              skip_jersey=False)
+    assert accuracy.run(args, ["accuracy", "--quick"]) == 0
+    assert "3x3 jersey: the reference run failed" in (tmp_path / "accuracy.md").read_text()
+
+
 def test_skip_analytic_keeps_the_analytic_part_of_an_earlier_report(tmp_path):
     from knit_bench.accuracy import KEPT, _kept_analytic
     md = tmp_path / "accuracy.md"

@@ -372,6 +372,9 @@ def jersey_sweep(rep, n, quick, budget_s):
     ref, rest, wall_ref, _, rej_ref, _, note_ref = go(4 * budget_s, integrator={"dt": ref_dt, **tight})
     rep.progress(f"jersey {n}x{n}: reference check at dt={ref_dt / 2:g} s")
     ref2, _, wall_ref2, _, rej_ref2, _, note_ref2 = go(8 * budget_s, integrator={"dt": ref_dt / 2, **tight})
+    if rest is None:                    # the reference could not even start: nothing to measure against
+        rep.progress(f"jersey {n}x{n}: reference failed: {note_ref}")
+        return None
     disp = float(np.sqrt(np.mean(np.sum((ref2[-1] - rest) ** 2, axis=1)))) if ref2 is not None else float("nan")
     ref_conv, ref_conv_max = frame_errors(ref, ref2, rest)
     pull = RestInput.from_fields(fields).select("bottom_row").size
@@ -573,7 +576,11 @@ def run(args, argv) -> int:
     if not args.skip_jersey:
         fig, axes = common.new_figure(len(sizes), 2, width=5.2)
         for col, n in enumerate(sizes):
-            runs, info, ctx = jersey_sweep(rep, n, quick, budget_s)
+            swept = jersey_sweep(rep, n, quick, budget_s)
+            if swept is None:
+                rep.section(f"## {n}x{n} jersey: the reference run failed (see the progress log); nothing measured")
+                continue
+            runs, info, ctx = swept
             spatial = jersey_spatial(rep, *ctx, n, quick, budget_s)
             title = f"{n}x{n} jersey ({info['dofs']} DoFs), pull {-PULL_N[1]:g} N x {info['pull_points']} points"
             _wp_axes(axes[0][col], runs, f"{title}\nerror at T = {info['T']:g} s", ylabel="RMS error at T / RMS displ.")

@@ -11,9 +11,10 @@ written to. Methods:
   h_e = h (1+omega) / (1+2 omega), xhat = alpha + h_e (same combination of v0, v_-1): a step-size change needs
   no restart). BDF2's first step (and the first after an edit without history) starts from the exact history
   (q0, v = 0) when the state is at rest and unloaded (a fresh start), so it uses the factor it keeps using; else it
-  is implicit Euler (through the Simulator's start ladder, see Simulator): a history extrapolated with the acceleration a0 is exact to O(h^3) but a0 of a pinned,
-  stiff yarn in a state that was not reached by stepping (an edit, a reset) is dominated by its stiffest, lightest
-  modes and ruins the predictor; one extra factorization per such start is the price.
+  is implicit Euler (through the Simulator's start ladder, see Simulator): a history extrapolated with the
+  acceleration a0 is exact to O(h^3) but a0 of a pinned, stiff yarn in a state that was not reached by stepping (an
+  edit, a reset) is dominated by its stiffest, lightest modes and ruins the predictor. A step over 1 + sqrt(2)
+  times its predecessor (variable-step BDF2's zero-stability bound) is an implicit Euler step too.
 Constraints are enforced at the position level in every step (linear: exact), so there is no drift to control.
 After each accepted step the stateful effects (the bending frame) advance their State.aux.
 """
@@ -233,16 +234,16 @@ class Simulator:
     state, or an energy jump above options.energy_jump_rtol) is retried with dt/2; after options.max_rejections
     consecutive rejections, or below options.dt_min, SimulationError is raised carrying the last good state (a
     step that cannot succeed ends in seconds, not in a minute-long halving). After a success the step grows back
-    by 2x up to the nominal dt. A start that is not at rest and unloaded (a load switched on at t = 0, a state
-    carried over an edit) takes dt / START_FRACTION and grows back 2x per step, with BDF2 as implicit Euler until it
-    is back at dt: the first step meets the jump (measured on a 10x10 swatch pulled at t = 0, BDF2 at dt 0.05 s: the
-    largest RMS error over the frames fell from 9.3e-3 to 3.9e-4 of the displacement, at the reference's own
-    uncertainty). `advance(..., budget=s)` returns after about s wall seconds even if the duration is
-    not reached (bounded work per call: the sim node's tick); it also returns, leaving the state as it is, as soon as
+    by 2x up to the nominal dt. A start that is not at rest and unloaded (a load switched on at t = 0) takes
+    dt / START_FRACTION and grows back 2x per step, with BDF2 as implicit Euler until it is back at dt: the first
+    step meets the jump (measured on a 10x10 swatch pulled at t = 0, BDF2 at dt 0.05 s: the largest RMS error over
+    the frames fell from 9.3e-3 to 3.9e-4 of the displacement, at the reference's own uncertainty); ladder=False
+    starts at dt. `advance(..., budget=s)` returns after about s wall seconds even if the duration is not reached
+    (bounded work per call: the sim node's tick); it also returns, leaving the state as it is, as soon as
     `data.interrupt()` is true (checked before each step and between Newton iterations)."""
 
     def __init__(self, model: Model, state: Optional[State] = None, dt: float = 1e-3,
-                 check_energy: bool = True, data: Optional[SolverData] = None):
+                 check_energy: bool = True, data: Optional[SolverData] = None, ladder: bool = True):
         self.model = model
         self.state = state if state is not None else model.initial_state()
         self.dt = float(dt)
@@ -266,7 +267,7 @@ class Simulator:
         self.last_rejection = ""          # why the last rejected step failed (diagnostics)
         self._streak = 0                  # consecutive rejections
         self._slide_cache: dict = {}      # G G^T factor of the current binding set (sliding)
-        self._started = False             # the first step's size has been chosen
+        self._started = not ladder        # the first step's size has been chosen (ladder=False: it is dt)
         self._ladder = False              # in the start ladder (dt / START_FRACTION growing back to dt)
         self.start_steps = 0              # accepted steps the start ladder took below dt (in self.steps)
 

@@ -109,7 +109,7 @@ class SimRunner:
             from .relax import fabric_shape, relax
             state, relaxed = relax(model, state, dt=meta["dt"], **self.scene.relax)
             relaxed.shape = {"as_knitted": fabric_shape(rest, rest.points), "relaxed": fabric_shape(rest, state.q)}
-        sim = self._simulator(model, state, meta["dt"])
+        sim = self._simulator(model, state, meta["dt"], ladder=not carried)
         with self.lock:
             self.model, self.rest, self.relax_report = model, rest, relaxed or self.relax_report
             self.sim = sim
@@ -130,8 +130,10 @@ class SimRunner:
             prev_q[fresh], prev_v[fresh] = q[fresh] - step, prev_v[new_idx][nn]
         return {"prev_q": prev_q, "prev_v": prev_v, "prev_dt": old.prev_dt}
 
-    def _simulator(self, model, state, dt) -> Simulator:
-        sim = Simulator(model, state, dt=dt)
+    def _simulator(self, model, state, dt, ladder=True) -> Simulator:
+        # an edit goes on at dt: the start ladder's step sizes would each refactor the step matrix (0.3-0.4 s on a
+        # 20x20), holding the edited fabric still for over a second
+        sim = Simulator(model, state, dt=dt, ladder=ladder)
         sim.data.interrupt = lambda: self.loading > 0 or sim is not self.sim   # superseded or about to be
         return sim
 

@@ -412,6 +412,24 @@ def test_an_unloaded_start_at_rest_takes_no_ladder(monkeypatch):
     assert r.sim.start_steps == 0 and [h for h, _, _ in taken] == pytest.approx([r.sim.dt] * 3)
 
 
+def test_an_edit_goes_on_at_dt_without_a_ladder(monkeypatch):
+    """A carried state is not at rest, but the ladder's step sizes would each refactor the step matrix: an edit
+    keeps the fabric live at dt (implicit Euler: no history carried that would skip the ladder anyway)."""
+    import knit_geometry as kg
+    import knit_topology as kt
+    r = _pulled_swatch("implicit_euler", n=6)
+    dt = r.sim.dt
+    r.advance(4 * dt)
+    assert r.sim.start_steps == 3
+    taken = _record_steps(monkeypatch)
+    geometry = r.scene.geometry
+    assert r.load_rest(kg.to_fields(kg.build_rest_state(kt.parse(("g" * 6 + "\n") * 7),
+                                                        kg.GeometryParams(**geometry)))) > 0
+    r.advance(3 * dt)
+    assert r.sim.start_steps == 0 and r.sim.rejections == 0
+    assert [h for h, _, _ in taken] == pytest.approx([dt] * 3)
+
+
 def test_bdf2_takes_a_step_over_its_zero_stability_ratio_as_implicit_euler():
     """Variable-step BDF2 is zero-stable for step ratios below 1 + sqrt(2) only: after a short step (a frame boundary
     cut it), a step 8x longer is implicit Euler; one 2x longer is BDF2."""
