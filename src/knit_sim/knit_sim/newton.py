@@ -299,7 +299,8 @@ def minimize(model, data: SolverData, ctx, xhat, q0, c, report: NewtonReport, re
                 prev = None
                 continue
             if refreshed or opt.refresh == "never":
-                report.reason = "line search failed" if slope < 0 else "Newton direction is not a descent direction"
+                report.reason = ("Newton's line search failed" if slope < 0
+                                 else "Newton direction is not a descent direction")
                 return None, None
             kkt, refreshed = data.refresh(ctx.h_e, x, ctx), True
             report.refreshes += 1
