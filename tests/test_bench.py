@@ -52,11 +52,14 @@ def test_frame_errors_at_the_end_and_largest_over_the_frames():
 def test_a_jersey_reference_that_fails_is_reported_not_a_crash(tmp_path, monkeypatch):
     import argparse
     from knit_bench import accuracy
-    monkeypatch.setattr(accuracy, "jersey_run", lambda *a, **k: (None, None, float("nan"), 0, 0, 0.0, "TypeError: x"))
+    runs = []
+    monkeypatch.setattr(accuracy, "jersey_run", lambda *a, **k: runs.append(k) or
+                        (None, None, float("nan"), 0, 0, 0.0, "TypeError: x"))
     args = argparse.Namespace(quick=True, out=str(tmp_path), budget=None, sizes="3", skip_analytic=True,
                               skip_jersey=False)
     assert accuracy.run(args, ["accuracy", "--quick"]) == 0
     assert "3x3 jersey: the reference run failed" in (tmp_path / "accuracy.md").read_text()
+    assert len(runs) == 1                                   # no check at dt/2, no sweep, against nothing
 
 
 def test_skip_analytic_keeps_the_analytic_part_of_an_earlier_report(tmp_path):

@@ -370,11 +370,11 @@ def jersey_sweep(rep, n, quick, budget_s):
     go = functools.partial(jersey_run, scene, fields, T, progress=rep.progress, frame=sdt)
     rep.progress(f"jersey {n}x{n}: reference {scene.integrator.get('name')} dt={ref_dt:g} s, {tight}, T={T:g} s")
     ref, rest, wall_ref, _, rej_ref, _, note_ref = go(4 * budget_s, integrator={"dt": ref_dt, **tight})
-    rep.progress(f"jersey {n}x{n}: reference check at dt={ref_dt / 2:g} s")
-    ref2, _, wall_ref2, _, rej_ref2, _, note_ref2 = go(8 * budget_s, integrator={"dt": ref_dt / 2, **tight})
     if rest is None:                    # the reference could not even start: nothing to measure against
         rep.progress(f"jersey {n}x{n}: reference failed: {note_ref}")
         return None
+    rep.progress(f"jersey {n}x{n}: reference check at dt={ref_dt / 2:g} s")
+    ref2, _, wall_ref2, _, rej_ref2, _, note_ref2 = go(8 * budget_s, integrator={"dt": ref_dt / 2, **tight})
     disp = float(np.sqrt(np.mean(np.sum((ref2[-1] - rest) ** 2, axis=1)))) if ref2 is not None else float("nan")
     ref_conv, ref_conv_max = frame_errors(ref, ref2, rest)
     pull = RestInput.from_fields(fields).select("bottom_row").size

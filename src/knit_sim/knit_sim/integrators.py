@@ -267,8 +267,8 @@ class Simulator:
         self.last_rejection = ""          # why the last rejected step failed (diagnostics)
         self._streak = 0                  # consecutive rejections
         self._slide_cache: dict = {}      # G G^T factor of the current binding set (sliding)
-        self._started = not ladder        # the first step's size has been chosen (ladder=False: it is dt)
-        self._ladder = False              # in the start ladder (dt / START_FRACTION growing back to dt)
+        # in the start ladder (dt / START_FRACTION growing back to dt); None: decided at the first advance
+        self._ladder = None if ladder else False
         self.start_steps = 0              # accepted steps the start ladder took below dt (in self.steps)
 
     def potential_energies(self, state: State, model: Model) -> dict:
@@ -307,12 +307,11 @@ class Simulator:
         opt = self.model.options
         if self.check_energy and self._energy is None:
             self._energy = self._total_energy()
-        if not self._started:
-            self._started = True
-            if (self.model.integrator != "symplectic_euler" and self.state.prev_q is None
-                    and not at_rest_unloaded(self.model, self.state)):
+        if self._ladder is None:
+            self._ladder = (self.model.integrator != "symplectic_euler" and self.state.prev_q is None
+                            and not at_rest_unloaded(self.model, self.state))
+            if self._ladder:
                 self.h = min(self.h, self.dt / START_FRACTION)
-                self._ladder = True
         while self.state.t < t_end - 1e-12 * max(1.0, abs(t_end)):
             if deadline is not None and time.perf_counter() > deadline:
                 break
