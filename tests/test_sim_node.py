@@ -7,10 +7,10 @@ from std_srvs.srv import SetBool, Trigger
 
 import knit_geometry as kg
 import knit_topology as kt
-from knit_interfaces.msg import RestState, SimDiagnostics, Status, YarnState
+from knit_interfaces.msg import RestState, SimDiagnostics, Status, Topology, YarnState
 from knit_interfaces.srv import StepN
 from knit_ros.msgconv import fill
-from knit_ros.qos import LATCHED, REST_STATE, SIM_DIAGNOSTICS, STATUS, STATUS_QOS, STREAM, YARN_STATE
+from knit_ros.qos import LATCHED, REST_STATE, SIM_DIAGNOSTICS, STATUS, STATUS_QOS, STREAM, TOPOLOGY, YARN_STATE
 from knit_ros.testing import Probe, start_node, stop_node
 
 SCENE = """
@@ -106,6 +106,20 @@ def test_bad_rest_state_is_refused_and_last_good_state_kept(sim, spoil, code_wor
     assert not _states(sim, 2)
     last = np.frombuffer(_states(sim, 1)[-1].yarns.points, np.float64)
     assert np.isfinite(last).all()
+
+
+def test_an_announced_edit_whose_rest_state_never_comes_holds_the_stream_only_briefly(sim):
+    """A new topology holds the stepping until its rest state arrives (knit_sim.runner.EDIT_HOLD); one that never
+    gets a rest state (the rest-state node refused it) must not stop the stream."""
+    sim.rest_pub.publish(rest_msg())
+    sim.wait_for(lambda: len(_states(sim, 1)) >= 2, 60, "first states")
+    topo_pub = sim.node.create_publisher(Topology, TOPOLOGY, LATCHED)
+    sim.wait_for(lambda: topo_pub.get_subscription_count() > 0, 30, "the sim node's topology subscription")
+    topo_pub.publish(Topology(generation=5))
+    n, t = len(_states(sim, 1)), _states(sim, 1)[-1].sim_time
+    sim.wait_for(lambda: len(_states(sim, 1)) > n + 5 and _states(sim, 1)[-1].sim_time > t, 30,
+                 "states flowing again after the hold")
+    assert not _errors(sim)
 
 
 def test_services_pause_step_reset_and_bad_scene_parameter(sim):

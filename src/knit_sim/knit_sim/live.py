@@ -72,7 +72,12 @@ class LiveSim:
         self.runner = runner
         return None
 
+    def expect_rest(self, topology_generation: int):
+        """A new topology is out (the sim node hears it beside the rest-state node): see SimRunner.expect."""
+        self.runner.expect(topology_generation)
+
     def refused(self, what: str, exc: Exception, source: str) -> Verdict:
+        self.runner.release()
         return Verdict("error", getattr(exc, "code", "bad_rest_state"), f"{what} refused: {exc}", source=source,
                        generation=self.generation)
 
@@ -100,14 +105,15 @@ class LiveSim:
 
     def tick(self, now: float | None = None) -> list[Verdict] | None:
         """About one output period of stepping (paced by the real-time factor, or as fast as possible), bounded
-        by one period of wall time; None when there was nothing to do (no model, paused, failed or done), else
+        by one period of wall time; None when there was nothing to do (no model, paused, failed, done, or held for an
+        edit's rest state), else
         the verdicts (possibly none) after which the new state is published."""
         with self._stepping:
             return self._tick(self.runner, now)
 
     def _tick(self, r: SimRunner, now):
         period = 1.0 / r.scene.output_rate
-        if not r.ready or r.paused or r.failed or r.done:
+        if not r.ready or r.paused or r.failed or r.done or r.held:
             return None
         sim, out = r.sim, []
         try:

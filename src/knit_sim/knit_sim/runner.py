@@ -22,6 +22,9 @@ from .rest_input import RestInput, build_model
 from .scene import Scene
 
 
+EDIT_HOLD = 0.5   # s: longest the runner waits for the rest state of an announced edit before stepping on
+
+
 def _corresponding_points(new: np.ndarray, old: np.ndarray, tol: float = 1e-9):
     """Indices (new, old) of control points with the same rest position (to tol m), vectorized."""
     _, inv = same_rows(np.vstack([old, new]), tol)
@@ -30,6 +33,13 @@ def _corresponding_points(new: np.ndarray, old: np.ndarray, tol: float = 1e-9):
     match = owner[inv[len(old):]]
     hit = np.flatnonzero(match >= 0)
     return hit, match[hit]
+
+
+def _topology_generation(fields) -> int:
+    try:
+        return int(fields.get("topology_generation", 0) or 0)
+    except (AttributeError, TypeError, ValueError):   # malformed fields: load_rest reports them
+        return 0
 
 
 class SimRunner:
@@ -55,8 +65,30 @@ class SimRunner:
         self._window = {"sim": 0.0, "wall": 0.0, "steps": 0, "timers": {}}
         self.loading = 0          # load_rest calls between a rest state's arrival and its model's swap
         self.relax_report = None  # knit_sim.relax.RelaxReport of the last model that started relaxed
+        self.held_until = 0.0     # time.monotonic() s: an announced edit holds the stepping of what it replaces
+        self._held_for = 0        # the topology generation whose rest state ends the hold
+        self._topology_seen = 0   # the newest topology generation a rest state has come for
 
     # -- model lifecycle ---------------------------------------------------------------------------------------
+    def expect(self, topology_generation: int):
+        """A topology newer than the current rest state's is out: its rest state follows within tens of ms.
+        Until it arrives (or EDIT_HOLD s pass) the fabric it replaces takes no step, and a step in progress gives
+        up at its next Newton iteration: that work would be dropped, and it would share the CPU (and here the
+        interpreter) with the builds on the edit's way to the first yarn state (`knit bench latency`)."""
+        with self.lock:
+            if int(topology_generation) > self._topology_seen:
+                self._held_for = int(topology_generation)
+                self.held_until = time.monotonic() + EDIT_HOLD
+
+    @property
+    def held(self) -> bool:
+        return time.monotonic() < self.held_until
+
+    def release(self):
+        """End a hold (the awaited rest state was refused before it reached load_rest)."""
+        with self.lock:
+            self.held_until = 0.0
+
     def load_rest(self, fields: dict) -> int:
         """Build a model for a new rest state; returns how many control points kept their state (those whose rest
         position is unchanged: an edit keeps the unchanged part of the fabric moving). On error the previous model
@@ -77,6 +109,10 @@ class SimRunner:
         finally:
             with self.lock:
                 self.loading -= 1
+                arrived = _topology_generation(fields)     # refused or not, it has come
+                self._topology_seen = max(self._topology_seen, arrived)
+                if arrived >= self._held_for:
+                    self.held_until = 0.0
 
     def _load(self, rest, model, meta, old, old_rest, now) -> int:
         state = model.initial_state()
@@ -134,7 +170,7 @@ class SimRunner:
         # an edit goes on at dt: the start ladder's step sizes would each refactor the step matrix (0.3-0.4 s on a
         # 20x20), holding the edited fabric still for over a second
         sim = Simulator(model, state, dt=dt, ladder=ladder)
-        sim.data.interrupt = lambda: self.loading > 0 or sim is not self.sim   # superseded or about to be
+        sim.data.interrupt = lambda: self.loading > 0 or sim is not self.sim or self.held   # superseded or about to be
         return sim
 
     def reset(self):
@@ -163,7 +199,7 @@ class SimRunner:
 
     def _advance(self, sim, sim_seconds, budget):
         with self.lock:
-            if sim is None or sim is not self.sim or self.failed or self.loading:
+            if sim is None or sim is not self.sim or self.failed or self.loading or self.held:
                 return self.sim.state if self.sim is not None else None
             if self.scene.duration > 0:
                 sim_seconds = min(sim_seconds, self.scene.duration - sim.state.t)
@@ -213,6 +249,7 @@ class SimRunner:
         return sim.state
 
     def step_n(self, n: int) -> State:
+        self.release()   # steps asked for are taken now, edit or not
         for _ in range(int(n)):
             self.advance(self.sim.dt)
         return self.sim.state

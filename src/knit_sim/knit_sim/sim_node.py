@@ -11,12 +11,12 @@ from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock
 from std_srvs.srv import SetBool, Trigger
 
-from knit_interfaces.msg import RestState, SimDiagnostics, YarnState
+from knit_interfaces.msg import RestState, SimDiagnostics, Topology, YarnState
 from knit_interfaces.srv import SetPacing, StepN
 from knit_ros import limits
 from knit_ros.msgconv import arrays
 from knit_ros.node import StatusReporter, run
-from knit_ros.qos import CLOCK, LATCHED, REST_STATE, SIM_DIAGNOSTICS, STREAM, YARN_STATE
+from knit_ros.qos import CLOCK, LATCHED, REST_STATE, SIM_DIAGNOSTICS, STREAM, TOPOLOGY, YARN_STATE
 from knit_ros.ticker import Ticker
 
 from . import messages
@@ -37,6 +37,7 @@ class SimNode(Node):
         self.pub_diag = self.create_publisher(SimDiagnostics, SIM_DIAGNOSTICS, STREAM)
         self.pub_clock = self.create_publisher(Clock, CLOCK, 10)
         self.create_subscription(RestState, REST_STATE, self._on_rest, LATCHED, raw=True)  # size check first
+        self.create_subscription(Topology, TOPOLOGY, self._on_topology, LATCHED, raw=True)
         self.create_service(Trigger, "~/reset", lambda _q, p: self._answer(p, *self.live.reset()))
         self.create_service(SetBool, "~/pause", lambda q, p: self._answer(p, *self.live.pause(q.data), False))
         self.create_service(StepN, "~/step", self._srv_step)
@@ -69,6 +70,16 @@ class SimNode(Node):
             return self.status.verdict(self.live.refused(what, exc, REST_STATE))
         if self.status.verdict(self.live.load_rest(fields, REST_STATE)).code == "ok":
             self._publish()
+
+    def _on_topology(self, data: bytes):
+        # Heard beside the rest-state node: stepping holds until the edit's rest state arrives (LiveSim.expect_rest).
+        try:
+            lim = limits.values(self, limits.SIM)
+            msg = deserialize_message(limits.check_bytes(data, limits.SIM, lim, node=self.get_name(),
+                                                         where="topology"), Topology)
+        except Exception:  # noqa: BLE001 - not ours to judge: the rest-state node reports a bad topology
+            return
+        self.live.expect_rest(msg.generation)
 
     def _tick(self):
         if self._closing:

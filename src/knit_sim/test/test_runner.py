@@ -411,3 +411,50 @@ def test_a_model_error_out_of_a_step_pauses_the_runner_once(tmp_path, monkeypatc
     assert [v.code for v in first] == ["integrator_failed"] and "singular" in live.runner.failed
     assert live.tick() is None                               # paused, not retried (and reported) every period
     assert live.reset()[0] and not live.runner.failed
+
+
+def test_an_announced_edit_holds_the_stepping_until_its_rest_state_arrives(tmp_path, monkeypatch):
+    """The sim node hears a new topology beside the rest-state node: the fabric it replaces takes no step (and a
+    step in progress gives up) until that topology's rest state arrives, is refused, or EDIT_HOLD s pass."""
+    import time
+
+    import knit_sim.runner as runner_mod
+
+    scene = tmp_path / "tiny.yaml"
+    scene.write_text(TINY.replace("duration: 0.05", "duration: 10"))
+    live = LiveSim(real_time_factor=0.0)
+    live.set_scene(str(scene))
+    live.load_rest(dict(fields("gggg\ngggg\n"), generation=1, topology_generation=3))
+    assert live.tick() is not None
+    t = live.runner.sim.state.t
+    live.expect_rest(3)                                 # the topology of the model it has: no hold
+    assert not live.runner.held and live.tick() is not None and live.runner.sim.state.t > t
+    live.expect_rest(4)
+    t = live.runner.sim.state.t
+    assert live.runner.held and live.runner.sim.data.interrupt()     # a step in progress gives up
+    assert live.tick() is None and live.runner.sim.state.t == t
+    live.load_rest(dict(fields("gggg\ngggg\n"), generation=2, topology_generation=4))
+    assert not live.runner.held and live.tick() is not None and live.runner.sim.state.t > t
+    # a rest state for an older topology does not end the hold of a newer one; a refused one does
+    live.expect_rest(6)
+    live.load_rest(dict(fields("gggg\ngggg\n"), generation=3, topology_generation=5))
+    assert live.runner.held and live.tick() is None
+    live.refused("rest state", ValueError("over budget"), "/knit/rest_state")
+    assert not live.runner.held
+    live.expect_rest(7)
+    bad = fields("gg\ngg\n")
+    bad["yarns"]["points"] = bad["yarns"]["points"][:-1]
+    assert live.load_rest(bad).level == "error" and not live.runner.held
+    # a hold whose rest state never comes (the rest-state node refused the topology) ends by itself
+    monkeypatch.setattr(runner_mod, "EDIT_HOLD", 0.2)
+    live.expect_rest(8)
+    assert live.runner.held
+    deadline = time.monotonic() + 30
+    while live.runner.held and time.monotonic() < deadline:
+        time.sleep(0.01)
+    t = live.runner.sim.state.t
+    assert not live.runner.held and live.tick() is not None and live.runner.sim.state.t > t
+    # steps asked for through the step service are taken at once, edit or not
+    live.expect_rest(9)
+    t = live.runner.sim.state.t
+    assert live.step(2)[0] and live.runner.sim.state.t == pytest.approx(t + 2 * live.runner.sim.dt)
