@@ -1,4 +1,5 @@
-"""DMS sim node: latched rest state -> yarn states, /clock and diagnostics at the scene's output rate.
+"""DMS sim node: latched rest state -> yarn states, /clock and diagnostics at the scene's output rate; a new
+topology (heard beside the rest-state node) holds the stepping until its rest state arrives.
 
 The logic (live scene swaps, pacing, verdicts) is knit_sim.live.LiveSim; this node turns messages into calls.
 The stepping runs on a thread of its own (knit_ros.ticker), kicked by the output timer, so a rest state, a service
