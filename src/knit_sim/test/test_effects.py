@@ -94,6 +94,17 @@ def test_the_default_stretching_is_the_pointwise_law_bit_for_bit():
     assert (ms[0].hessian(q, ctx) != ms[1].hessian(q, ctx)).nnz == 0
 
 
+def test_a_free_yarn_end_takes_two_mean_strains_and_a_held_one_one():
+    """The phantom end point is one more axial DoF than one mean strain holds: split where it is free only."""
+    pts = curved()
+    specs = [{"name": "stretching", "pointwise": 0.003}, {"name": "pins", "points": [0, 1]}]
+    free = Model([Yarn(pts, 0.5, 1e-4, 1e-4)], Material(EA=7.0, EI=1e-6), specs[:1]).effects[0]
+    held = Model([Yarn(pts, 0.5, 1e-4, 1e-4)], Material(EA=7.0, EI=1e-6), specs).effects[0]
+    split = [np.flatnonzero(e.groups[1][0].any(axis=1)) if len(e.groups) > 1 else [] for e in (free, held)]
+    n_seg = len(pts) - 3
+    assert list(split[0]) == [0, n_seg - 1] and list(split[1]) == [n_seg - 1]
+
+
 def cross(n, x, y, z=0.0):
     """A yarn along z (or along y at height z when z is given) crossing line() at x."""
     t = np.linspace(-0.005, 0.005, n)

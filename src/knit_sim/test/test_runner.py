@@ -420,21 +420,26 @@ def test_an_announced_edit_holds_the_stepping_until_its_rest_state_arrives(tmp_p
 
     import knit_sim.runner as runner_mod
 
+    def steps_on():   # a tick is bounded by one output period of wall time: a first step may take a few
+        t0 = live.runner.sim.state.t
+        ticks = [live.tick() for _ in range(100) if live.runner.sim.state.t == t0]
+        return all(v is not None for v in ticks) and live.runner.sim.state.t > t0
+
+    monkeypatch.setattr(runner_mod, "EDIT_HOLD", 60.0)   # a hold ends by itself only where the test says so
     scene = tmp_path / "tiny.yaml"
     scene.write_text(TINY.replace("duration: 0.05", "duration: 10"))
     live = LiveSim(real_time_factor=0.0)
     live.set_scene(str(scene))
     live.load_rest(dict(fields("gggg\ngggg\n"), generation=1, topology_generation=3))
-    assert live.tick() is not None
-    t = live.runner.sim.state.t
+    assert steps_on()
     live.expect_rest(3)                                 # the topology of the model it has: no hold
-    assert not live.runner.held and live.tick() is not None and live.runner.sim.state.t > t
+    assert not live.runner.held and steps_on()
     live.expect_rest(4)
     t = live.runner.sim.state.t
     assert live.runner.held and live.runner.sim.data.interrupt()     # a step in progress gives up
     assert live.tick() is None and live.runner.sim.state.t == t
     live.load_rest(dict(fields("gggg\ngggg\n"), generation=2, topology_generation=4))
-    assert not live.runner.held and live.tick() is not None and live.runner.sim.state.t > t
+    assert not live.runner.held and steps_on()
     # a rest state for an older topology does not end the hold of a newer one; a refused one does
     live.expect_rest(6)
     live.load_rest(dict(fields("gggg\ngggg\n"), generation=3, topology_generation=5))
@@ -452,8 +457,7 @@ def test_an_announced_edit_holds_the_stepping_until_its_rest_state_arrives(tmp_p
     deadline = time.monotonic() + 30
     while live.runner.held and time.monotonic() < deadline:
         time.sleep(0.01)
-    t = live.runner.sim.state.t
-    assert not live.runner.held and live.tick() is not None and live.runner.sim.state.t > t
+    assert not live.runner.held and steps_on()
     # steps asked for through the step service are taken at once, edit or not
     live.expect_rest(9)
     t = live.runner.sim.state.t

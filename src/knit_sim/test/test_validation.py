@@ -155,6 +155,19 @@ def swinging(integrator, tol=1e-13, n=8):
     return m
 
 
+def test_a_free_end_of_mean_strain_yarn_keeps_newton_converging():
+    """With one mean strain in its last segment the free phantom end point was a near-zero-energy mode: this yarn's
+    Newton stalled at step 103 (16 iterations, increments still 9e-5 m). Two mean strains there hold it."""
+    m = Model([Yarn(straight(8, 0.5), 0.5, 1e-3, 0.01)], Material(EA=2.0, EI=2e-4),
+              ["gravity", {"name": "stretching", "pointwise": 0.003}, "bending", {"name": "pins", "points": [0, 1]}],
+              "implicit_euler", IntegratorOptions(rtol=0.0, atol=1e-12))
+    s = m.initial_state()
+    for _ in range(150):
+        s, info = step(m, s, 0.01)
+        assert info.ok, info.reason
+    assert np.abs(s.q - m.disc.rest_q).max() > 0.1                 # it swung
+
+
 def omega_max(m):
     q = m.disc.rest_q
     K = m.hessian(q, StepContext.explicit(0.0, q * 0)).toarray()

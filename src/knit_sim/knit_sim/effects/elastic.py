@@ -36,8 +36,9 @@ class Stretching(_SegmentEffect):
     taking the whole energy pointwise (pointwise 1) asks for more stretch conditions than the yarn has DoFs and
     locks a nearly inextensible yarn (measured: a stiff catenary sagged 3.8 % short of it); the mean strain is one
     condition per segment, as many as the yarn has axial DoFs (0.003: +0.31 %). A small pointwise share keeps the
-    parametric speed inside a segment from drifting freely (at 0 a free straight end has a zero-energy mode).
-    The default stays 1, the law every shipped figure was measured with; the tensile scene uses 0.003.
+    parametric speed inside a segment from drifting freely.
+    The default stays 1, the law every shipped figure was measured with; the tensile scene uses 0.003. Below 1, a
+    yarn's end segment whose phantom end point is free takes two mean strains (see held).
     scale multiplies EA (e.g. to soften for relaxation). gauss: Gauss points per segment (default 4, as the mass
     matrix).
     hessian: "projected" (default; where the strain the transverse stiffness sees is negative it is dropped, so the
@@ -62,29 +63,57 @@ class Stretching(_SegmentEffect):
         a0 = qd.tangent(self.disc.rest_q)
         self.a0sq = np.einsum("sgd,sgd->sg", a0, a0)               # same arithmetic as strain(): eps(rest) = 0
         self.kS = self.EAdl / self.a0sq                            # (S,G) N m / (m/param)^2
-        self.wmean = qd.dl / qd.dl.sum(axis=1, keepdims=True)      # (S,G) weights of the segment mean
-        self.wmean_a0sq = self.wmean / self.a0sq                   # (S,G) d(eps_mean)/d(a) = sum wmean_a0sq W1 a
-        self.EAl0 = (1.0 - self.beta) * scale * model.EA * qd.dl.sum(axis=1)   # (S,) N m
+        self._EAmean = (1.0 - self.beta) * scale * model.EA                 # (S,) N
+        self.held(np.zeros(self.disc.n_points, bool))
+
+    def held(self, held: np.ndarray):
+        """Set the mean-strain groups from the points constraints hold (the Model calls this once its constraints
+        are built). A segment has one mean strain; a yarn's end segment whose phantom end point is free has two,
+        its Gauss points in two halves: that phantom is one more axial DoF than a single mean strain holds (with
+        one, a free end has a near-zero-energy mode that a swinging yarn excites until Newton stalls), and a held
+        phantom is one fewer (two would lock the end)."""
+        qd, d = self.quad, self.disc
+        S, G = qd.dl.shape
+        split = np.zeros(S, bool)
+        if G > 1 and self.beta < 1.0:
+            first = d.yarn_offsets[:-1]
+            last = d.yarn_offsets[1:] - 1
+            seg_first = np.searchsorted(d.seg_idx[:, 0], first)          # a yarn's first segment starts at it
+            seg_last = np.searchsorted(d.seg_idx[:, 3], last)            # its last one ends at its last point
+            split[seg_first[~held[first]]] = True
+            split[seg_last[~held[last]]] = True
+        half = np.arange(G) < (G + 1) // 2
+        self.groups = []   # (mask (S,G), weights of the group's dl-weighted mean (S,G), weights / a0sq, EA l (S,))
+        for mask in (np.where(split[:, None], half[None, :], True), np.where(split[:, None], ~half[None, :], False)):
+            if not mask.any():
+                continue
+            dl = qd.dl * mask
+            l = dl.sum(axis=1)
+            w = dl / np.where(l > 0, l, 1.0)[:, None]
+            self.groups.append((mask.astype(float), w, w / self.a0sq, self._EAmean * l))
 
     def strain(self, q):
         a = self.quad.tangent(q)
         return a, 0.5 * (np.einsum("sgd,sgd->sg", a, a) - self.a0sq) / self.a0sq
 
-    def _mean(self, eps):
-        return np.einsum("sg,sg->s", self.wmean, eps)
-
     def _energy(self, eps):
         pointwise = 0.5 * float(np.sum(self.EAdl * eps * eps))
         if self.beta == 1.0:
             return pointwise
-        em = self._mean(eps)
-        return self.beta * pointwise + 0.5 * float(np.sum(self.EAl0 * em * em))
+        out = self.beta * pointwise
+        for _, w, _, EAl in self.groups:
+            em = np.einsum("sg,sg->s", w, eps)
+            out += 0.5 * float(np.sum(EAl * em * em))
+        return out
 
     def _effective(self, eps):
         """dE/d(eps_g) / (EA dl_g): the strain each Gauss point's force and transverse stiffness see."""
         if self.beta == 1.0:
             return eps
-        return self.beta * eps + (1.0 - self.beta) * self._mean(eps)[:, None]
+        out = self.beta * eps
+        for mask, w, _, _ in self.groups:
+            out = out + (1.0 - self.beta) * mask * np.einsum("sg,sg->s", w, eps)[:, None]
+        return out
 
     def energy(self, q, t=0.0):
         return self._energy(self.strain(q)[1])
@@ -103,9 +132,10 @@ class Stretching(_SegmentEffect):
         Ha = self.kS[..., None, None] * ((aa if self.beta == 1.0 else self.beta * aa) + e[..., None, None] * np.eye(3))
         blocks = _tangent_hessian_blocks(self.quad.W1, Ha)
         if self.beta < 1.0:
-            # the mean strain's gradient per control point, c (S,4,3): its outer product couples the whole segment
-            c = np.einsum("sg,sgk,sgi->ski", self.wmean_a0sq, self.quad.W1, a, optimize=True)
-            blocks += self.EAl0[:, None, None, None, None] * np.einsum("ski,slj->sklij", c, c)
+            # each mean strain's gradient per control point, c (S,4,3): its outer product couples the whole segment
+            for _, _, w_a0sq, EAl in self.groups:
+                c = np.einsum("sg,sgk,sgi->ski", w_a0sq, self.quad.W1, a, optimize=True)
+                blocks += EAl[:, None, None, None, None] * np.einsum("ski,slj->sklij", c, c)
         return self._assemble(blocks)
 
 
@@ -211,6 +241,8 @@ class Bending(_SegmentEffect):
     hessian: exact adds the residual term sum r_i d^2 r_i (indefinite where the yarn is bent away from its rest
     curvature; with stretching: {hessian: exact} Newton then converges fast through a deformed fabric, where
     Gauss-Newton's converges linearly, and the solver's fallback 2 projects it where it gives no descent direction).
+    With the mean-strain stretching (pointwise 0.003) a suddenly pulled fabric needs it (measured on a 10x10 swatch
+    pulled from t = 0, 0.5 s: 6 rejected steps and 220 factorizations with Gauss-Newton, 0 and 19 with exact).
     With a straight rest shape (k = 0) this is the classic isotropic 0.5 EI |u|^2, exact for finite rotations.
 
     set (0..1, default 1): how much of the as-knitted curvature the yarn keeps as its own rest curvature, k_ref =
