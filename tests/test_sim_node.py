@@ -1,4 +1,6 @@
 """DMS sim node as its own process: yarn states from a rest state, services, and never a bad state on the wire."""
+import time
+
 import numpy as np
 import pytest
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
@@ -117,8 +119,12 @@ def test_an_announced_edit_whose_rest_state_never_comes_holds_the_stream_only_br
     sim.wait_for(lambda: topo_pub.get_subscription_count() > 0, 30, "the sim node's topology subscription")
     topo_pub.publish(Topology(generation=5))
     n, t = len(_states(sim, 1)), _states(sim, 1)[-1].sim_time
-    sim.wait_for(lambda: len(_states(sim, 1)) > n + 5 and _states(sim, 1)[-1].sim_time > t, 30,
+    arrivals = []                                # (monotonic s, states so far): when each new state came in
+    sim.wait_for(lambda: arrivals.append((time.monotonic(), len(_states(sim, 1)))) or
+                 (len(_states(sim, 1)) > n + 5 and _states(sim, 1)[-1].sim_time > t), 30,
                  "states flowing again after the hold")
+    changes = [a for (a, k), (_, k2) in zip(arrivals, arrivals[1:]) if k2 != k]
+    assert max(np.diff([arrivals[0][0]] + changes)) > 0.25    # the hold (0.5 s): 0.05 s between states otherwise
     assert not _errors(sim)
 
 

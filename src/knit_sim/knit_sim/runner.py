@@ -76,16 +76,18 @@ class SimRunner:
         up at its next Newton iteration: that work would be dropped, and it would share the CPU (and here the
         interpreter) with the builds on the edit's way to the first yarn state (`knit bench latency`)."""
         with self.lock:
-            if int(topology_generation) > self._topology_seen:
-                self._held_for = int(topology_generation)
-                self.held_until = time.monotonic() + EDIT_HOLD
+            g = int(topology_generation)
+            if g > self._topology_seen:
+                self._held_for = max(self._held_for, g)
+                if not self.held:            # a newer topology during a hold does not extend it: at most EDIT_HOLD
+                    self.held_until = time.monotonic() + EDIT_HOLD
 
     @property
     def held(self) -> bool:
         return time.monotonic() < self.held_until
 
     def release(self):
-        """End a hold (the awaited rest state was refused before it reached load_rest)."""
+        """End a hold (a rest state was refused before it reached load_rest)."""
         with self.lock:
             self.held_until = 0.0
 
@@ -111,7 +113,7 @@ class SimRunner:
                 self.loading -= 1
                 arrived = _topology_generation(fields)     # refused or not, it has come
                 self._topology_seen = max(self._topology_seen, arrived)
-                if arrived >= self._held_for:
+                if arrived == 0 or arrived >= self._held_for:   # 0: a rest state that does not say (a tool's)
                     self.held_until = 0.0
 
     def _load(self, rest, model, meta, old, old_rest, now) -> int:

@@ -435,30 +435,37 @@ def test_an_announced_edit_holds_the_stepping_until_its_rest_state_arrives(tmp_p
     live.expect_rest(3)                                 # the topology of the model it has: no hold
     assert not live.runner.held and steps_on()
     live.expect_rest(4)
-    t = live.runner.sim.state.t
+    t, until = live.runner.sim.state.t, live.runner.held_until
     assert live.runner.held and live.runner.sim.data.interrupt()     # a step in progress gives up
     assert live.tick() is None and live.runner.sim.state.t == t
+    live.expect_rest(5)                                 # a newer one during the hold does not extend it
+    assert live.runner.held_until == until
     live.load_rest(dict(fields("gggg\ngggg\n"), generation=2, topology_generation=4))
-    assert not live.runner.held and steps_on()
-    # a rest state for an older topology does not end the hold of a newer one; a refused one does
-    live.expect_rest(6)
+    assert live.runner.held and live.tick() is None     # the rest state of 4 does not end the wait for 5
     live.load_rest(dict(fields("gggg\ngggg\n"), generation=3, topology_generation=5))
+    assert not live.runner.held and steps_on()
+    # a rest state that does not say its topology (a tool's) ends a hold; so does a refused one
+    live.expect_rest(6)
+    live.load_rest(dict(fields("gggg\ngggg\n"), generation=4))
+    assert not live.runner.held and steps_on()
+    live.expect_rest(7)
+    live.load_rest(dict(fields("gggg\ngggg\n"), generation=5, topology_generation=6))
     assert live.runner.held and live.tick() is None
     live.refused("rest state", ValueError("over budget"), "/knit/rest_state")
     assert not live.runner.held
-    live.expect_rest(7)
+    live.expect_rest(8)
     bad = fields("gg\ngg\n")
     bad["yarns"]["points"] = bad["yarns"]["points"][:-1]
     assert live.load_rest(bad).level == "error" and not live.runner.held
     # a hold whose rest state never comes (the rest-state node refused the topology) ends by itself
     monkeypatch.setattr(runner_mod, "EDIT_HOLD", 0.2)
-    live.expect_rest(8)
+    live.expect_rest(9)
     assert live.runner.held
     deadline = time.monotonic() + 30
     while live.runner.held and time.monotonic() < deadline:
         time.sleep(0.01)
     assert not live.runner.held and steps_on()
     # steps asked for through the step service are taken at once, edit or not
-    live.expect_rest(9)
+    live.expect_rest(10)
     t = live.runner.sim.state.t
     assert live.step(2)[0] and live.runner.sim.state.t == pytest.approx(t + 2 * live.runner.sim.dt)

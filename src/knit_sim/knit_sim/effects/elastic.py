@@ -71,7 +71,9 @@ class Stretching(_SegmentEffect):
         are built). A segment has one mean strain; a yarn's end segment whose phantom end point is free has two,
         its Gauss points in two halves: that phantom is one more axial DoF than a single mean strain holds (with
         one, a free end has a near-zero-energy mode that a swinging yarn excites until Newton stalls), and a held
-        phantom is one fewer (two would lock the end)."""
+        phantom is one fewer (two would lock the end). Held means pinned or moved by a prescribed motion; a clamp's
+        tangent row does not count (no shipped scene clamps a mean-strain yarn). A one-segment yarn with both ends
+        free gets two mean strains, not three."""
         qd, d = self.quad, self.disc
         S, G = qd.dl.shape
         split = np.zeros(S, bool)
