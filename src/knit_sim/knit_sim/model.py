@@ -136,8 +136,8 @@ class Model:
         self.stateful = [e for e in self.effects if getattr(e, "stateful", False)]
         self.held, self.constraints = drop_implied_bindings(self.constraints, self.n_points)
         for e in self.effects:              # effects whose energy depends on which points are held (stretching)
-            if callable(getattr(e, "held", None)):
-                e.held(self.held)
+            if hasattr(e, "set_held"):
+                e.set_held(self.held)
         self.sliding = next((c for c in self.constraints if getattr(c, "slider", None) is not None), None)
         # an effect keeps an indefinite Hessian (Newton's projection fallback applies)
         self.exact_hessian = any(getattr(e, "exact", False) for e in self.effects)

@@ -38,7 +38,7 @@ class Stretching(_SegmentEffect):
     condition per segment, as many as the yarn has axial DoFs (0.003: +0.31 %). A small pointwise share keeps the
     parametric speed inside a segment from drifting freely.
     The default stays 1, the law every shipped figure was measured with; the tensile scene uses 0.003. Below 1, a
-    yarn's end segment whose phantom end point is free takes two mean strains (see held).
+    yarn's end segment whose phantom end point is free takes two mean strains (see set_held).
     scale multiplies EA (e.g. to soften for relaxation). gauss: Gauss points per segment (default 4, as the mass
     matrix).
     hessian: "projected" (default; where the strain the transverse stiffness sees is negative it is dropped, so the
@@ -64,9 +64,9 @@ class Stretching(_SegmentEffect):
         self.a0sq = np.einsum("sgd,sgd->sg", a0, a0)               # same arithmetic as strain(): eps(rest) = 0
         self.kS = self.EAdl / self.a0sq                            # (S,G) N m / (m/param)^2
         self._EAmean = (1.0 - self.beta) * scale * model.EA                 # (S,) N
-        self.held(np.zeros(self.disc.n_points, bool))
+        self.set_held(np.zeros(self.disc.n_points, bool))
 
-    def held(self, held: np.ndarray):
+    def set_held(self, held: np.ndarray):
         """Set the mean-strain groups from the points constraints hold (the Model calls this once its constraints
         are built). A segment has one mean strain; a yarn's end segment whose phantom end point is free has two,
         its Gauss points in two halves: that phantom is one more axial DoF than a single mean strain holds (with
@@ -85,14 +85,15 @@ class Stretching(_SegmentEffect):
             split[seg_first[~held[first]]] = True
             split[seg_last[~held[last]]] = True
         half = np.arange(G) < (G + 1) // 2
-        self.groups = []   # (mask (S,G), weights of the group's dl-weighted mean (S,G), weights / a0sq, EA l (S,))
+        # (mask (S,G) or None for all points, weights of the group's dl-weighted mean (S,G), weights / a0sq, EA l (S,))
+        self.groups = []
         for mask in (np.where(split[:, None], half[None, :], True), np.where(split[:, None], ~half[None, :], False)):
             if not mask.any():
                 continue
             dl = qd.dl * mask
             l = dl.sum(axis=1)
             w = dl / np.where(l > 0, l, 1.0)[:, None]
-            self.groups.append((mask.astype(float), w, w / self.a0sq, self._EAmean * l))
+            self.groups.append((None if mask.all() else mask.astype(float), w, w / self.a0sq, self._EAmean * l))
 
     def strain(self, q):
         a = self.quad.tangent(q)
@@ -114,7 +115,8 @@ class Stretching(_SegmentEffect):
             return eps
         out = self.beta * eps
         for mask, w, _, _ in self.groups:
-            out = out + (1.0 - self.beta) * mask * np.einsum("sg,sg->s", w, eps)[:, None]
+            em = (1.0 - self.beta) * np.einsum("sg,sg->s", w, eps)[:, None]
+            out = out + (em if mask is None else mask * em)
         return out
 
     def energy(self, q, t=0.0):
