@@ -79,8 +79,10 @@ def test_record_the_whole_graph(tmp_path, knit_up):
                       f"recorder:\n  ros__parameters:\n    bag_dir: {bag}\n")
     graph = knit_up(str(scene), "--params-file", str(params))
     graph.wait_for(1, "recording /knit/yarn_state", timeout=90)
-    for topic in ("/knit/topology", "/knit/rest_state"):    # latched: recorded once the recorder subscribes
-        graph.wait_for(1, f"recording {topic} ", timeout=90)  # (it looks every 0.25 s; CI once stopped first)
+    # latched: recorded once the recorder subscribes (it looks every 0.25 s; CI once stopped first); /clock: the
+    # count below needs the recorder on it before the probe counts yarn states (a loaded CI once had 8 of 10)
+    for topic in ("/knit/topology", "/knit/rest_state", "/clock"):
+        graph.wait_for(1, f"recording {topic} ", timeout=90)
     graph.wait_for(1, "[sim] ", timeout=90)
     probe = Probe()
     try:  # wait until yarn states flow, then let a few more be recorded
