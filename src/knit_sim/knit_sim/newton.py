@@ -22,10 +22,13 @@ The step minimizes the incremental potential
   iterate and refactored (a struggling step turns into full Newton; a line search that fails right after a refresh
   ends the attempt); refresh="always" does it every iteration, "never" keeps the first factor. At most
   2 max_newton iterations per attempt.
-- Projection (fallback 2): where an effect keeps its exact, indefinite Hessian (stretching with hessian: exact,
-  for Newton through a buckling fabric) and the direction from a fresh factor is still no descent direction, the
-  Hessian is rebuilt at that iterate with every part projected PSD (psd="strict"), which always gives one; the next
-  refresh is exact again (quadratic convergence where the exact Hessian is definite).
+- Projection (fallback 2): where an effect keeps its exact, indefinite Hessian (bending by default, stretching with
+  hessian: exact) and the direction from a fresh factor is no descent direction or its line search fails (a
+  descent direction with negative curvature along it: Phi does not fall where the quadratic model says), the
+  Hessian is rebuilt at that iterate with every part projected PSD (psd="strict"), which always gives a descent
+  direction; the next refresh is exact again (quadratic convergence where the exact Hessian is definite). Measured:
+  a frictionless two-sided sliding jersey rejected 2 steps in 1 s when only a non-descent direction projected,
+  none now (test_sliding.py::test_held_slides_...).
 - Failure (fallback 3): the attempt returns a reason; the caller (Simulator) halves dt.
 """
 from __future__ import annotations
@@ -293,7 +296,7 @@ def minimize(model, data: SolverData, ctx, xhat, q0, c, report: NewtonReport, re
         if step < 1.0:
             data.timers["line_search"] += time.perf_counter() - t_ls
         if not ok:                               # not a descent direction, or the line search failed
-            if slope >= 0 and refreshed and not strict and model.exact_hessian:
+            if refreshed and not strict and model.exact_hessian:
                 kkt, strict = data.refresh(ctx.h_e, x, ctx, strict=True), True
                 report.refreshes += 1
                 prev = None

@@ -4,6 +4,8 @@ import pytest
 
 from knit_sim import Material, Model, StepContext, Yarn
 
+GAUSS_NEWTON = {"name": "bending", "hessian": "gauss_newton"}   # the PSD iteration matrix (the default is exact)
+
 
 def curved_model(effects, basis="catmull_rom", seed=0):
     rng = np.random.default_rng(seed)
@@ -64,7 +66,7 @@ def fd_hessian(m, q, ctx, eps=1e-7):
 
 @pytest.mark.parametrize("basis", ["catmull_rom", "uniform_bspline"])
 def test_bending_gradient_with_a_carried_frame_and_exact_hessian_at_rest(basis):
-    m, q, rng = curved_model(["bending"], basis)
+    m, q, rng = curved_model([GAUSS_NEWTON], basis)
     b = m.effects[0]
     # a frame carried from another configuration: the energy is a smooth function of q for any frame
     aux = {"bending": b.init_aux(m.disc.rest_q + 3e-4 * rng.standard_normal(q.shape))}
@@ -87,7 +89,7 @@ def test_exact_bending_hessian_matches_finite_differences_away_from_rest(basis):
     """hessian: exact is the whole second derivative with a carried frame, where Gauss-Newton's is not; its strict
     projection (the solver's fallback 2) is Gauss-Newton's again, PSD."""
     m, q, rng = curved_model([{"name": "bending", "hessian": "exact"}], basis)
-    gn, _, _ = curved_model(["bending"], basis)
+    gn, _, _ = curved_model([GAUSS_NEWTON], basis)
     b = m.effects[0]
     aux = {"bending": b.init_aux(m.disc.rest_q + 3e-4 * rng.standard_normal(q.shape))}
     ctx = StepContext.explicit(0.0, np.zeros_like(q), aux)
@@ -123,7 +125,7 @@ def test_bending_is_smooth_through_straight_and_inflected_yarn(offset):
     """The unsigned-curvature energy had a cusp here (Hessian eigenvalue -2e11 at 1e-8 m from straight); the
     curvature-vector energy has a gradient that matches finite differences and a bounded PSD Hessian."""
     rest, q = _three_point_stencil(offset)
-    m = Model([Yarn(rest, 0.5, 5e-4, 1e-4)], Material(EA=50.0, EI=2e-5), ["bending"])
+    m = Model([Yarn(rest, 0.5, 5e-4, 1e-4)], Material(EA=50.0, EI=2e-5), [GAUSS_NEWTON])
     ctx = StepContext.explicit(0.0, np.zeros_like(q), {"bending": m.effects[0].init_aux(q)})
     g = -m.evaluate(q, ctx)[1].ravel()
     assert np.abs(g - fd_gradient(m, q, ctx, eps=1e-9)).max() <= 1e-5 * np.abs(g).max()

@@ -82,12 +82,12 @@ def test_uniform_stretch_costs_the_same_whatever_the_pointwise_share(pointwise):
     assert m.effects[0].energy(lam * pts) == pytest.approx(0.5 * 7.0 * eps ** 2 * L, rel=1e-12)
 
 
-def test_the_default_stretching_is_the_pointwise_law_bit_for_bit():
+def test_the_default_stretching_is_the_mean_strain_law_bit_for_bit():
     pts = curved()
     q = pts + 1e-4 * np.random.default_rng(1).standard_normal(pts.shape)
     ms = [Model([Yarn(pts, 0.5, 1e-4, 1e-4)], Material(EA=7.0, EI=1e-6), [spec])
-          for spec in ("stretching", {"name": "stretching", "pointwise": 1.0})]
-    assert ms[0].effects[0].beta == 1.0
+          for spec in ("stretching", {"name": "stretching", "pointwise": 0.003})]
+    assert ms[0].effects[0].beta == 0.003
     ctx = StepContext.explicit(0.0, np.zeros_like(q))
     (P0, F0, _), (P1, F1, _) = (m.evaluate(q, ctx) for m in ms)
     assert P0 == P1 and np.array_equal(F0, F1)

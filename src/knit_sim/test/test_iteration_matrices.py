@@ -76,12 +76,15 @@ def test_stretching_matrix_is_exact_at_rest_and_in_tension_and_psd_in_compressio
 
 
 def test_bending_matrix_is_exact_at_rest_and_psd_when_stretched_compressed_or_bent():
-    m = Model(helix_yarns(), Material(EA=50.0, EI=2e-5), ["bending"])
-    b, q0 = m.effects[0], m.disc.rest_q
-    assert_exact(m, q0, StepContext.explicit(0.0, np.zeros_like(q0), {"bending": b.rest_aux()}), "rest")
+    """Gauss-Newton's matrix is PSD everywhere; the default (exact) one's projection (fallback 2's) is too."""
+    gn = Model(helix_yarns(), Material(EA=50.0, EI=2e-5), [{"name": "bending", "hessian": "gauss_newton"}])
+    exact = Model(helix_yarns(), Material(EA=50.0, EI=2e-5), ["bending"])
+    b, q0 = gn.effects[0], gn.disc.rest_q
+    assert_exact(gn, q0, StepContext.explicit(0.0, np.zeros_like(q0), {"bending": b.rest_aux()}), "rest")
     for what, q in {"stretched": scaled(q0, 1.03), "compressed": scaled(q0, 0.97), "bent": bent(q0)}.items():
         ctx = StepContext.explicit(0.0, np.zeros_like(q), {"bending": b.init_aux(q)})
-        assert_symmetric_psd(dense(m, q, ctx, psd=True), what)
+        assert_symmetric_psd(dense(gn, q, ctx, psd=True), what)
+        assert_symmetric_psd(dense(exact, q, ctx, psd="strict"), what)
 
 
 def test_orientation_spring_matrix_is_exact_in_tension_and_psd_in_compression():

@@ -163,14 +163,18 @@ def test_bdf2_variable_step_needs_no_restart_and_is_as_accurate_as_a_constant_st
 
 
 def test_iteration_matrices_are_psd_where_the_energy_is_not_convex():
+    """The projected stretching's matrix is PSD; the exact bending's (the default) is not, fallback 2's is."""
     m = swatch()
     q = m.disc.rest_q + 2e-4 * np.random.default_rng(3).standard_normal(m.disc.rest_q.shape)
     q[:, 0] *= 0.9                                          # compressed yarn: the exact stretching Hessian is indefinite
     ctx = StepContext.implicit_step(0.0, q, 0.01, {"bending": m.effects[2].init_aux(q)})
     exact = m.hessian(q, ctx, psd=False).toarray()
-    psd = m.hessian(q, ctx, psd=True).toarray()
+    strict = m.hessian(q, ctx, psd="strict").toarray()
+    stretching = m.effects[1].hessian(q, ctx, psd=True).toarray()
+    assert m.effects[1].name == "stretching" and m.effects[2].exact
     assert np.linalg.eigvalsh(exact).min() < -1e-6 * np.abs(exact).max()
-    assert np.linalg.eigvalsh(psd).min() >= -1e-9 * np.abs(psd).max()
+    assert np.linalg.eigvalsh(strict).min() >= -1e-9 * np.abs(strict).max()
+    assert np.linalg.eigvalsh(stretching).min() >= -1e-9 * np.abs(stretching).max()
 
 
 def test_a_scene_shifted_by_kilometres_moves_the_same_and_a_settled_one_stays_put():

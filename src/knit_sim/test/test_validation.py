@@ -123,12 +123,12 @@ def stiff_catenary_sag_error(stretching):
     return -float(m.disc.position(sim.state.q)[..., 2].min()) / sag - 1
 
 
-def test_a_stiff_hanging_yarn_matches_the_catenary_with_mean_strain_stretching():
-    """At the default discretization (4 Gauss points, 30 segments) the mean-strain stretching does not lock
-    (measured: +0.31 %); the default law, the whole energy at every Gauss point, does (measured: +3.8 %: the yarn
+def test_a_stiff_hanging_yarn_matches_the_catenary_at_the_default_law():
+    """At the default discretization (4 Gauss points, 30 segments) the default, mean-strain stretching does not lock
+    (measured: +0.31 %); the old law, the whole energy at every Gauss point, does (measured: +3.8 %: the yarn
     cannot bend into the catenary without spurious strains of ~1e-4)."""
-    assert abs(stiff_catenary_sag_error({"name": "stretching", "pointwise": 0.003})) < 0.005
-    assert stiff_catenary_sag_error("stretching") > 0.02
+    assert abs(stiff_catenary_sag_error("stretching")) < 0.005
+    assert stiff_catenary_sag_error({"name": "stretching", "pointwise": 1.0}) > 0.02
 
 
 def test_clamped_yarn_tip_deflection_matches_beam_theory():

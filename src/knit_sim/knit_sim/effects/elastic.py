@@ -35,10 +35,9 @@ class Stretching(_SegmentEffect):
     dl-weighted mean strain and l0 its rest length. A cubic segment cannot keep |p'| constant along a curve, so
     taking the whole energy pointwise (pointwise 1) asks for more stretch conditions than the yarn has DoFs and
     locks a nearly inextensible yarn (measured: a stiff catenary sagged 3.8 % short of it); the mean strain is one
-    condition per segment, as many as the yarn has axial DoFs (0.003: +0.31 %). A small pointwise share keeps the
-    parametric speed inside a segment from drifting freely.
-    The default stays 1, the law every shipped figure was measured with; the tensile scene uses 0.003. Below 1, a
-    yarn's end segment whose phantom end point is free takes two mean strains (see set_held).
+    condition per segment, as many as the yarn has axial DoFs (0.003, the default: +0.31 %). A small pointwise
+    share keeps the parametric speed inside a segment from drifting freely. Below 1, a yarn's end segment whose
+    phantom end point is free takes two mean strains (see set_held).
     scale multiplies EA (e.g. to soften for relaxation). gauss: Gauss points per segment (default 4, as the mass
     matrix).
     hessian: "projected" (default; where the strain the transverse stiffness sees is negative it is dropped, so the
@@ -48,7 +47,7 @@ class Stretching(_SegmentEffect):
     name = "stretching"
 
     def __init__(self, model, scale: float = 1.0, gauss: int = 4, hessian: str = "projected",
-                 pointwise: float = 1.0):
+                 pointwise: float = 0.003):
         super().__init__(model)
         scale = nonneg(self.name, "scale", scale)
         if hessian not in ("projected", "exact"):
@@ -241,12 +240,12 @@ class Bending(_SegmentEffect):
 
     Why not the unsigned curvature (|u| - |k|)^2: it has a cone-shaped cusp where the yarn passes through zero
     curvature (its Hessian grows as 1/offset) and is blind to the curvature plane turning (near-null modes); this form
-    has neither. Hessian: Gauss-Newton J^T J with J = d(u - k)/dq (positive semi-definite everywhere, exact at rest);
-    hessian: exact adds the residual term sum r_i d^2 r_i (indefinite where the yarn is bent away from its rest
-    curvature; with stretching: {hessian: exact} Newton then converges fast through a deformed fabric, where
-    Gauss-Newton's converges linearly, and the solver's fallback 2 projects it where it gives no descent direction).
-    With the mean-strain stretching (pointwise 0.003) a suddenly pulled fabric needs it (measured on a 10x10 swatch
-    pulled from t = 0, 0.5 s: 6 rejected steps and 220 factorizations with Gauss-Newton, 0 and 19 with exact).
+    has neither. Hessian (hessian: gauss_newton): J^T J with J = d(u - k)/dq (positive semi-definite everywhere, exact at rest);
+    hessian: exact (the default) adds the residual term sum r_i d^2 r_i (indefinite where the yarn is bent away
+    from its rest curvature: Newton converges fast through a deformed fabric, where Gauss-Newton's converges
+    linearly, and the solver's fallback 2 projects it where it gives no descent direction or no step).
+    With the mean-strain stretching (the default) a suddenly pulled fabric needs it (measured on a 10x10 swatch
+    pulled from t = 0, 0.5 s: 6 rejected steps and 220 factorizations with gauss_newton, 0 and 19 with exact).
     With a straight rest shape (k = 0) this is the classic isotropic 0.5 EI |u|^2, exact for finite rotations.
 
     set (0..1, default 1): how much of the as-knitted curvature the yarn keeps as its own rest curvature, k_ref =
@@ -259,7 +258,7 @@ class Bending(_SegmentEffect):
     stateful = True            # carries (t_ref, k_ref) per Gauss point in State.aux
 
     def __init__(self, model, scale: float = 1.0, twist_relaxation: float | None = None, set: float = 1.0,
-                 hessian: str = "gauss_newton"):
+                 hessian: str = "exact"):
         super().__init__(model)
         scale = nonneg(self.name, "scale", scale)
         if hessian not in ("gauss_newton", "exact"):
