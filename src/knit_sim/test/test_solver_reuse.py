@@ -166,7 +166,7 @@ def test_iteration_matrices_are_psd_where_the_energy_is_not_convex():
     """The projected stretching's matrix is PSD; the exact bending's (the default) is not, fallback 2's is."""
     m = swatch()
     q = m.disc.rest_q + 2e-4 * np.random.default_rng(3).standard_normal(m.disc.rest_q.shape)
-    q[:, 0] *= 0.9                                          # compressed yarn: the exact stretching Hessian is indefinite
+    q[:, 0] *= 0.9                                      # compressed yarn: the exact stretching Hessian is indefinite
     ctx = StepContext.implicit_step(0.0, q, 0.01, {"bending": m.effects[2].init_aux(q)})
     exact = m.hessian(q, ctx, psd=False).toarray()
     strict = m.hessian(q, ctx, psd="strict").toarray()

@@ -240,7 +240,8 @@ class Bending(_SegmentEffect):
 
     Why not the unsigned curvature (|u| - |k|)^2: it has a cone-shaped cusp where the yarn passes through zero
     curvature (its Hessian grows as 1/offset) and is blind to the curvature plane turning (near-null modes); this form
-    has neither. Hessian (hessian: gauss_newton): J^T J with J = d(u - k)/dq (positive semi-definite everywhere, exact at rest);
+    has neither. Hessian (hessian: gauss_newton): J^T J with J = d(u - k)/dq (positive semi-definite everywhere,
+    exact at rest);
     hessian: exact (the default) adds the residual term sum r_i d^2 r_i (indefinite where the yarn is bent away
     from its rest curvature: Newton converges fast through a deformed fabric, where Gauss-Newton's converges
     linearly, and the solver's fallback 2 projects it where it gives no descent direction or no step).
