@@ -12,7 +12,9 @@ integrator: {name: bdf2, dt: 0.05}
 
 def test_relax_prints_the_shape_before_and_after(tmp_path, capsys):
     (tmp_path / "s.yaml").write_text(SCENE)
-    assert main.main(["relax", str(tmp_path / "s.yaml"), "--set", "0.7", "--force-tol", "1e-6"]) == 0
+    # a cap, not a speed goal: this tight fabric relaxes in ~17 s wall with the mean-strain law (6 rejected proximal
+    # steps), ~2.5 s with the old, locking one
+    assert main.main(["relax", str(tmp_path / "s.yaml"), "--set", "0.7", "--force-tol", "1e-6", "--budget", "120"]) == 0
     out = capsys.readouterr()
     assert "courses / cm" in out.out and "wales / cm" in out.out and "(converged)" in out.out
     assert "5.000" in out.out                           # as knitted: 2.0 mm course spacing
