@@ -1,7 +1,6 @@
 """Node helpers: status reports and the init/spin/shutdown main of every knit node."""
 from __future__ import annotations
 
-import gc
 import sys
 
 import rclpy
@@ -115,21 +114,12 @@ class PublisherWatch:
                                 source=self._topic, generation=self._generation())
 
 
-def freeze_heap():
-    """Leave every object made so far (the imports' modules, functions, types: ~55 k) out of all later garbage
-    collections. A full collection walks them all (27-35 ms measured in a process with the sim node's imports), and
-    an edit whose rest state or model build meets one waits that long; the node's own garbage is still collected."""
-    gc.collect()
-    gc.freeze()
-
-
 def run(node_class, argv=None):
     """demo_nodes_py-style main: init, spin, shutdown. Returns an exit code."""
     rclpy.init(args=sys.argv if argv is None else argv)
     node = None
     try:
         node = node_class()
-        freeze_heap()
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
