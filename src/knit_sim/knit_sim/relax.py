@@ -55,7 +55,11 @@ def fabric_model(model: Model) -> Model:
     """The model without its surroundings (SURROUNDINGS), integrated by implicit Euler: a shallow copy sharing
     discretization, mass matrix, effects and constraints."""
     m = copy.copy(model)
-    m.effects = [e for e in model.effects if e.name not in SURROUNDINGS]
+    # statics from a stressed start: every Hessian that has an exact form takes it (Newton's fallback 2 projects it
+    # where it gives no step). Measured on a tight 6x6 jersey (set 0.7): projected stretching and orientation
+    # springs stalled Newton at ~8 um increments, 19 steps and 6 rejected in 17 s; exact, 8 steps and 2 rejected.
+    m.effects = [_exact(e) for e in model.effects if e.name not in SURROUNDINGS]
+    m.exact_hessian = any(getattr(e, "exact", False) for e in m.effects)
     m.stateful = [e for e in m.effects if getattr(e, "stateful", False)]
     m.integrator = "implicit_euler"
     # statics from a stressed start: the bending residual is large, so Gauss-Newton contracts linearly; each
@@ -65,6 +69,15 @@ def fabric_model(model: Model) -> Model:
     m.options = dataclasses.replace(model.options, rtol=RTOL_MAX, atol=max(model.options.atol, POSITION_TOL),
                                     max_newton=max(model.options.max_newton, 20))
     return m
+
+
+def _exact(effect):
+    """The effect with its exact Hessian (a shallow copy; the scene's model keeps its own choice)."""
+    if getattr(effect, "exact", True):
+        return effect
+    e = copy.copy(effect)
+    e.exact = True
+    return e
 
 
 def _residual(model: Model, q: np.ndarray, aux, cache: dict) -> float:

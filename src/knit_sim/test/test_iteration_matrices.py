@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from knit_sim import Material, Model, StepContext, Yarn
+from knit_sim.errors import ModelError
 from knit_sim.synthetic import jersey_like, spring_spec
 
 
@@ -97,6 +98,18 @@ def test_orientation_spring_matrix_is_exact_in_tension_and_psd_in_compression():
     for what, q in {"compressed": scaled(q0, 0.9), "bent": bent(q0, 5e-4)}.items():
         assert_symmetric_psd(dense(m, q, ctx, psd=True), what)
     assert indefinite(fd_hessian(m, scaled(q0, 0.9), ctx))
+
+
+def test_exact_orientation_springs_keep_the_compressed_term_and_fallback_2_drops_it():
+    yarns, bindings = jersey_like(3, 2)
+    m = Model(yarns, Material(EA=20.0, EI=5e-8), [{**spring_spec(bindings), "hessian": "exact"}])
+    q = scaled(m.disc.rest_q, 0.9)
+    ctx = StepContext.explicit(0.0, np.zeros_like(q))
+    assert m.exact_hessian
+    assert_exact(m, q, ctx, "compressed")
+    assert_symmetric_psd(dense(m, q, ctx, psd="strict"), "compressed, strict")
+    with pytest.raises(ModelError, match="hessian"):
+        Model(yarns, Material(EA=20.0, EI=5e-8), [{**spring_spec(bindings), "hessian": "exakt"}])
 
 
 def test_damping_matrix_is_exact_while_stretching_and_psd_while_compressing():

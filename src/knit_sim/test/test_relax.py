@@ -155,3 +155,16 @@ def test_the_sim_verdict_says_how_the_relaxation_went(tmp_path):
     assert "not below" not in texts[0] and "not below 1e-12 N: not converged in 1 steps" in texts[1], texts
     again = live.load_rest(fields)                    # the same rest state again: the fabric keeps its own state
     assert again.level == "ok" and "relaxed" not in again.text and "kept their state" in again.text
+
+
+def test_a_tight_stressed_fabric_relaxes_with_the_exact_hessians():
+    """With the projected stretching and spring Hessians Newton stalled here at ~8 um increments (19 steps, 6 of
+    them rejected); relax takes every exact Hessian there is (the scene's model keeps its own)."""
+    scene = parse_scene(SWATCH.replace("SET", "0.7").replace("  - damping: {relaxation_time: 1.0e-3}\n", "")
+                        .replace("  - air_drag: {rate: 5.0}\n", ""))
+    fields = kg.to_fields(kg.build_rest_state(kt.load_named("jersey"), kg.GeometryParams(**scene.geometry)))
+    model, _ = build_model(RestInput.from_fields(fields), scene)
+    state, rep = relax(model, force_tol=1e-6, budget=120)
+    assert rep.converged and rep.rejections <= 3, rep
+    assert not next(e for e in model.effects if e.name == "orientation_springs").exact
+    assert fabric_model(model).exact_hessian

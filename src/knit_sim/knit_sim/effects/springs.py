@@ -12,12 +12,17 @@ from .base import Effect, check_array, rows_from_offsets, nonneg
 
 class OrientationSprings(Effect):
     """Orientation springs: d_k = sum weight * q over spring k's rows, E = 0.5 k (|d_k| - L0_k)^2.
-    Takes the Bindings.msg arrays (the binding-row arrays are accepted and ignored)."""
+    Takes the Bindings.msg arrays (the binding-row arrays are accepted and ignored).
+    hessian: "projected" (default: a compressed spring's negative transverse stiffness is dropped, so the matrix is
+    PSD) or "exact" (kept; Newton's fallback 2 projects it where it gives no step). knit_sim.relax takes it exact."""
 
     name = "orientation_springs"
 
     def __init__(self, model, spring_offsets, spring_point_index, spring_weight, spring_rest_length,
-                 spring_stiffness, stiffness_scale: float = 1.0, **_binding_rows):
+                 spring_stiffness, stiffness_scale: float = 1.0, hessian: str = "projected", **_binding_rows):
+        if hessian not in ("projected", "exact"):
+            raise ModelError(f"{self.name}: hessian must be 'projected' or 'exact', got {hessian!r}")
+        self.exact = hessian == "exact"
         off, idx, w, row = rows_from_offsets(self.name, spring_offsets, spring_point_index, spring_weight,
                                               model, "spring_")
         n = off.size - 1
@@ -67,7 +72,7 @@ class OrientationSprings(Effect):
         L = np.maximum(np.linalg.norm(d, axis=1), 1e-300)
         dh = d / L[:, None]
         s = 1 - self.L0 / L
-        if psd:
+        if psd == "strict" or (psd and not self.exact):
             s = np.maximum(s, 0.0)
         P = np.einsum("ki,kj->kij", dh, dh)
         H3 = self.k[:, None, None] * (P + s[:, None, None] * (np.eye(3) - P))
