@@ -12,8 +12,8 @@ integrator: {name: bdf2, dt: 0.05}
 
 def test_relax_prints_the_shape_before_and_after(tmp_path, capsys):
     (tmp_path / "s.yaml").write_text(SCENE)
-    # a cap, not a speed goal: this tight fabric relaxes in ~17 s wall with the mean-strain law (6 rejected proximal
-    # steps), ~2.5 s with the old, locking one
+    # a cap, not a speed goal: this tight fabric relaxes in ~5 s wall (8 proximal steps, 2 rejected; 17 s while
+    # relaxation took the projected stretching and spring Hessians)
     assert main.main(["relax", str(tmp_path / "s.yaml"), "--set", "0.7", "--force-tol", "1e-6", "--budget", "120"]) == 0
     out = capsys.readouterr()
     assert "courses / cm" in out.out and "wales / cm" in out.out and "(converged)" in out.out
