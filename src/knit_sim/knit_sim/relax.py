@@ -62,8 +62,7 @@ def fabric_model(model: Model) -> Model:
     m.exact_hessian = any(getattr(e, "exact", False) for e in m.effects)
     m.stateful = [e for e in m.effects if getattr(e, "stateful", False)]
     m.integrator = "implicit_euler"
-    # statics from a stressed start: the bending residual is large, so Gauss-Newton contracts linearly; each
-    # proximal step only has to descend (the end is judged by the residual force), so the loosest relative
+    # each proximal step only has to descend (the end is judged by the residual force), so the loosest relative
     # tolerance and a floor of 1 nm (near the end a step moves little, and a purely relative test asked for more
     # than linear convergence gives: steps of the 20x20 swatch failed after 40 iterations)
     m.options = dataclasses.replace(model.options, rtol=RTOL_MAX, atol=max(model.options.atol, POSITION_TOL),

@@ -19,7 +19,7 @@ material:
   EI: 5.0e-8                    # N m^2
 effects:
   - stretching: {hessian: exact, pointwise: 0.003}  # exact: Newton through the buckling of the compressed
-                                # direction; pointwise 0.003: mean-strain stretching, which does not lock
+                                # direction; pointwise 0.003 (the default, pinned here): mean-strain, no lock
   - bending
   - damping: {relaxation_time: 1.0e-3}
   - air_drag: {rate: 5.0}
