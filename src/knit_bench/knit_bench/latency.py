@@ -67,28 +67,26 @@ def graph(scene_path, pattern, texts, timeout, progress, spacings=(0.0,)):
     probe = Probe("knit_bench_latency")
     out = {sp: {s: [] for s in STAGES + PUBLISHED} for sp in spacings}
     try:
-        probe.subscribe(Topology, TOPOLOGY, LATCHED)
-        probe.subscribe(RestState, REST_STATE, LATCHED)
-        probe.subscribe(YarnState, YARN_STATE, STREAM)
-        probe.wait_for(lambda: probe.messages(YARN_STATE) and probe.messages(REST_STATE) and
-                       probe.messages(TOPOLOGY), timeout, "first topology, rest state and yarn state")
-        arrival, published = {}, {}
+        # one subscription per topic and no message kept: the probe's own memory and deserialization stay out of
+        # what it measures (keeping every 20x20 yarn state raised its peak RSS from 691 to 925 MB, one run each)
+        arrival, published, newest = {}, {}, {}
         types = {TOPOLOGY: Topology, REST_STATE: RestState, YARN_STATE: YarnState}
 
         def first(topic, m, info):   # arrival, and the publisher's DDS source timestamp (ns, wall clock), of the
-            key = (topic, gen(topic, m))                       # first message of each generation
-            if key not in arrival:
-                published[key] = info["source_timestamp"]
-                arrival[key] = time.perf_counter()
+            g = gen(topic, m)                                  # first message of each generation
+            newest[topic] = max(newest.get(topic, 0), g)
+            if (topic, g) not in arrival:
+                published[(topic, g)] = info["source_timestamp"]
+                arrival[(topic, g)] = time.perf_counter()
         for topic in (TOPOLOGY, REST_STATE, YARN_STATE):
             probe.node.create_subscription(types[topic], topic, lambda m, info, t=topic: first(t, m, info),
                                            LATCHED if topic != YARN_STATE else STREAM)
+        probe.wait_for(lambda: len(newest) == 3, timeout, "first topology, rest state and yarn state")
         edits = [sp for sp in spacings for _ in range(1, len(texts))]
         for i, spacing in enumerate(edits):
             stages = out[spacing]
             text = texts[1] if i % 2 == 0 else texts[0]    # texts alternate two sizes: every save is an edit
-            g_topo = max(m.generation for m in probe.messages(TOPOLOGY)) + 1
-            g_rest = max(m.generation for m in probe.messages(REST_STATE)) + 1
+            g_topo, g_rest = newest[TOPOLOGY] + 1, newest[REST_STATE] + 1
             tmp = pattern + ".tmp"
             with open(tmp, "w") as f:
                 f.write(text)

@@ -191,6 +191,32 @@ def test_bdf2_keeps_stepping_after_an_edit_of_a_sagged_fabric():
     assert before == 0 and runner.sim.rejections == 0 and runner.sim.state.t == pytest.approx(0.6)
 
 
+def test_an_edit_that_removes_the_pinned_row_moves_only_the_fabric_near_the_new_pins(monkeypatch):
+    # The swatch hangs from its top row; removing that row pins the sagged row below at its rest place. Only the
+    # points around the new pins move (a whole-fabric projection would be ~2x the cost of the edit's model build).
+    import knit_sim.runner as runner_mod
+    from knit_sim import integrators
+    runner = SimRunner(load_scene("hanging_swatch"))
+    runner.load_rest(fields("gggggg\n" * 7))
+    runner.advance(0.3)
+    before, rest_before = runner.sim.state.q.copy(), runner.model.disc.rest_q.copy()
+    projections = []
+    monkeypatch.setattr(runner_mod, "project", lambda *a: projections.append(1) or integrators.project(*a))
+    assert runner.load_rest(fields("gggggg\n" * 6)) > 0
+    q, rest = runner.sim.state.q, runner.model.disc.rest_q
+    assert runner.model.constraint_residual(q, runner.sim.state.t) < 1e-10 and not projections
+    pinned = next(c for c in runner.model.constraints if c.name == "pins").G.indices
+    np.testing.assert_allclose(q[pinned], rest[pinned], atol=1e-12)             # the new top row at its pins
+    match = np.all(np.abs(rest[:, None] - rest_before[None]) < 1e-9, axis=2)     # new point -> old point
+    kept = np.flatnonzero(match.any(axis=1))
+    moved = np.linalg.norm(q[kept] - before[match[kept].argmax(axis=1)], axis=1) > 0
+    below = rest[kept, 1] < rest[pinned, 1].min() - 2.5 * kg.GeometryParams().course_spacing
+    assert kept.size > 0.9 * len(q) and below.sum() > 0.25 * kept.size
+    assert moved.sum() < 0.4 * kept.size and not moved[below].any()            # the rows below keep their state
+    runner.advance(0.3)
+    assert runner.sim.rejections == 0
+
+
 def test_live_sim_swaps_scenes_on_the_last_rest_state_and_refuses_a_bad_one(tmp_path):
     good, bad = tmp_path / "tiny.yaml", tmp_path / "bad.yaml"
     good.write_text(TINY)

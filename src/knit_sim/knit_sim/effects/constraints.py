@@ -162,23 +162,49 @@ def drop_implied_bindings(constraints: list, n_points: int) -> tuple[np.ndarray,
     return held, constraints
 
 
-def admissible(model, q: np.ndarray, free: np.ndarray, t: float, project) -> np.ndarray:
-    """Smallest change of the free control points that satisfies G q = c(t); all points if that is not enough,
-    by `project(model, q, c)` (the integrators' mass-metric projection, passed in: this module sits below them)."""
-    from scipy.sparse.linalg import lsqr
+DENSE_LSTSQ = 1000  # points up to which admissible() solves the neighbourhood of violated rows densely (lsqr took
+                    # 64 ms to 1e-14 for the 244 points around a 20x20 swatch's moved pin row, dense 8 ms)
 
+
+def admissible(model, q: np.ndarray, free: np.ndarray, t: float, project, tol: float = 1e-10) -> np.ndarray:
+    """Smallest change of the free control points that satisfies G q = c(t); if that is not enough, also of the
+    points of the rows still violated and of the rows they share; all points if even that is not enough, by
+    `project(model, q, c)` (the integrators' mass-metric projection, passed in: this module sits below them)."""
     if not model.n_constraints:
         return q
     c = model.constraint_target(t)
-    r = c - model.G @ q
-    Gf = model.G[:, np.flatnonzero(free)].tocsr()
+    q = _least_change(model.G, q, free, c)
+    bad = np.flatnonzero(np.abs(model.G @ q - c).max(axis=1) > tol)
+    if bad.size:
+        # rows the free points cannot meet: an edit that moves a pin (the pinned top row removed: the row below is
+        # now pinned where it sagged). Their neighbourhood meets them at a fraction of a whole-fabric projection.
+        G = model.G.tocsr()
+        near = np.unique(G[bad].indices)
+        rows = np.unique(model.G.tocsc()[:, near].indices)
+        wider = free.copy()
+        wider[np.unique(G[rows].indices)] = True
+        q = _least_change(G, q, wider, c, dense=wider.sum() <= DENSE_LSTSQ)
+    if model.constraint_residual(q, t) > tol:
+        q = project(model, q, c)
+    return q
+
+
+def _least_change(G, q: np.ndarray, free: np.ndarray, c: np.ndarray, dense: bool = False) -> np.ndarray:
+    """q with its free points moved by the least-squares smallest change towards G q = c."""
+    from scipy.sparse.linalg import lsqr
+
+    if not free.any():
+        return q
+    r = c - G @ q
+    Gf = G[:, np.flatnonzero(free)].tocsr()
     rows = np.flatnonzero(np.diff(Gf.indptr))          # only the rows a free point is in: the others it cannot
     Gf, r = Gf[rows], r[rows]                          # change (an edit's new row: a few hundred of thousands)
     q = q.copy()
+    if dense:
+        q[free] += np.linalg.lstsq(Gf.toarray(), r, rcond=None)[0]
+        return q
     for axis in range(3):
         q[free, axis] += lsqr(Gf, r[:, axis], atol=1e-14, btol=1e-14, iter_lim=10 * Gf.shape[1])[0]
-    if model.constraint_residual(q, t) > 1e-10:
-        q = project(model, q, c)
     return q
 
 
