@@ -110,3 +110,24 @@ def test_fabric_bending_replaces_the_scenes_yarn_stiffness():
     assert [r["EI"] for r in runs] == [5e-8, 2e-7]
     soft, stiff = (at(r, 0.03) for r in runs)
     assert soft > 0 and stiff > 2.5 * soft
+
+
+def test_force_extension_says_where_the_energy_is_and_how_far_the_yarn_is_stretched(tmp_path, child_env, ros):
+    """bench/force_extension.py: fixed bindings stretch the yarn itself (a welded lattice), sliding ones far less,
+    and --speed sets the clamp's speed (the pull reaches 1 mm in 0.2 s at 5 mm/s, 1 s at 1 mm/s)."""
+    import re
+    from pathlib import Path
+    script = Path(__file__).resolve().parents[1] / "bench" / "force_extension.py"
+    runs = {}
+    for name, extra in (("fixed", []), ("sliding", ["--bindings", '{"sliding": true, "friction": 0.3}']),
+                        ("slow", ["--speed", "1e-3"])):
+        csv = tmp_path / f"{name}.csv"
+        proc = subprocess.run([sys.executable, str(script), "--to", "1", "--csv", str(csv)] + extra,
+                              env=child_env(), capture_output=True, text=True, timeout=300)
+        assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
+        assert re.search(r"elastic energy at the end: stretching [\d.e+-]+ J \(\d+ %\), bending", proc.stdout)
+        runs[name] = (float(re.search(r"yarn control polygons: ([+-][\d.]+) %", proc.stdout).group(1)),
+                      csv.read_text().strip().splitlines())
+    assert runs["fixed"][0] > 2 * runs["sliding"][0] > 0
+    assert float(runs["fixed"][1][-1].split(",")[0]) == pytest.approx(0.2)
+    assert float(runs["slow"][1][-1].split(",")[0]) == pytest.approx(1.0)
