@@ -2,7 +2,7 @@
 
 Usage: tools/run.sh python bench/force_extension.py [--scene rib_stretch] [--every 0.1] [--to 10]
                                                     [--speed 1e-3]
-                                                    [--bindings '{"sliding": true, "friction": 0.3, "held_slides": true}']
+                                                    [--bindings '{"sliding": true, "friction": 0.3}']
 Prints extension (m) against the pull the moving clamp applies to the fabric (N) and writes a CSV next to it; at the
 end, where the elastic energy is (per effect) and how much longer the yarns' control polygons are than at rest (yarn
 that has run out of slack is stretched).
