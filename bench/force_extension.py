@@ -7,7 +7,8 @@ Prints extension (m) against the pull the moving clamp applies to the fabric (N)
 end, where the elastic energy is (per effect) and how much longer the yarns' control polygons are than at rest (yarn
 that has run out of slack is stretched).
 --to pulls the clamp out in a straight line to that extension (mm) instead of the scene's own motion; --speed sets
-the clamp's speed (m/s); --bindings overrides the scene's binding parameters (sliding on or off, friction).
+the clamp's speed (m/s; the scene's own back-and-forth motion keeps its period, so its amplitude scales with it);
+--bindings overrides the scene's binding parameters (sliding on or off, friction).
 """
 import argparse
 import dataclasses
@@ -62,6 +63,8 @@ def main():
     ap.add_argument("--speed", type=float, default=None, help="m/s: the clamp's speed (default the scene's)")
     ap.add_argument("--csv", default="force_extension.csv")
     args = ap.parse_args()
+    if args.speed is not None and not args.speed > 0:
+        ap.error(f"--speed must be > 0 m/s, got {args.speed}")
     scene = scene_for(args.scene, args.to, args.bindings, args.exact, args.integrator, args.pointwise, args.speed)
     topo = kt.load_named(scene.pattern["tying"])
     rest = kg.build_rest_state(topo, kg.GeometryParams(**scene.geometry))
@@ -81,7 +84,7 @@ def main():
         print(f"  {t:5.2f}  {ext * 1e3:6.2f}  {force:9.4f}  {time.perf_counter() - t0:6.1f}", flush=True)
     print(f"rejected steps: {runner.sim.rejections}")
     q, t = runner.sim.state.q, runner.sim.state.t
-    energy = {e.name: float(e.energy(q, t)) for e in runner.model.effects}
+    energy = runner.model.potential_energies(q, t, runner.sim.state.aux)   # bending against its carried frame
     total = sum(v for v in energy.values() if v > 0) or 1.0
     print("elastic energy at the end: " + ", ".join(f"{k} {v:.3g} J ({100 * v / total:.0f} %)"
                                                    for k, v in energy.items() if v > 0))

@@ -67,8 +67,8 @@ def graph(scene_path, pattern, texts, timeout, progress, spacings=(0.0,)):
     probe = Probe("knit_bench_latency")
     out = {sp: {s: [] for s in STAGES + PUBLISHED} for sp in spacings}
     try:
-        # one subscription per topic and no message kept: the probe's own memory and deserialization stay out of
-        # what it measures (keeping every 20x20 yarn state raised its peak RSS from 691 to 925 MB, one run each)
+        # one subscription per topic (each message deserialized once, not twice) and no message kept: keeping every
+        # 20x20 yarn state raised the probe's peak RSS from 691 to 925 MB (one run each)
         arrival, published, newest = {}, {}, {}
         types = {TOPOLOGY: Topology, REST_STATE: RestState, YARN_STATE: YarnState}
 
