@@ -191,11 +191,16 @@ def test_bdf2_keeps_stepping_after_an_edit_of_a_sagged_fabric():
     assert before == 0 and runner.sim.rejections == 0 and runner.sim.state.t == pytest.approx(0.6)
 
 
-def test_an_edit_that_removes_the_pinned_row_moves_only_the_fabric_near_the_new_pins(monkeypatch):
+@pytest.mark.parametrize("dense", [True, False])
+def test_an_edit_that_removes_the_pinned_row_moves_only_the_fabric_near_the_new_pins(monkeypatch, dense):
     # The swatch hangs from its top row; removing that row pins the sagged row below at its rest place. Only the
     # points around the new pins move (a whole-fabric projection would be ~2x the cost of the edit's model build).
+    # dense False: the neighbourhood is solved by lsqr, as one of more than DENSE_LSTSQ points would be.
     import knit_sim.runner as runner_mod
     from knit_sim import integrators
+    from knit_sim.effects import constraints
+    if not dense:
+        monkeypatch.setattr(constraints, "DENSE_LSTSQ", 0)
     runner = SimRunner(load_scene("hanging_swatch"))
     runner.load_rest(fields("gggggg\n" * 7))
     runner.advance(0.3)
