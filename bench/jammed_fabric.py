@@ -100,7 +100,13 @@ def compact(scene, rest, args):
     state, rep = relax(r.model, r.sim.state, dt=0.05, force_tol=1e-5, max_steps=400, budget=args.budget,
                        progress=lambda n, res, h, why: n % 20 == 0 and h > 0 and print(
                            f"  compaction step {n}: residual {res:.3g} N", flush=True))
-    poly = [float(np.sum(np.linalg.norm(np.diff(x, axis=0), axis=1))) for x in (r.rest.points, state.q)]
+    joins = r.model.disc.yarn_offsets[1:-1] - 1       # the steps from one yarn's last point to the next's first
+
+    def polygon(x):
+        seg = np.linalg.norm(np.diff(x, axis=0), axis=1)
+        seg[joins] = 0.0
+        return float(seg.sum())
+    poly = [polygon(x) for x in (r.rest.points, state.q)]
     before, after = fabric_shape(r.rest, r.rest.points), fabric_shape(r.rest, state.q)
     print(f"compaction: {rep.steps} steps, {rep.rejections} rejected, converged {rep.converged}, residual "
           f"{rep.residual:.3g} N, {time.perf_counter() - t0:.0f} s; yarn polygon x{poly[1] / poly[0]:.3f}; "
